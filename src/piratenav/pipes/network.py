@@ -205,7 +205,7 @@ class PipeNetwork:
             if e.kind == "straight":
                 g.add_node(
                     e.index, index=e.index, name=e.name,
-                    position=tuple(float(x) for x in e.centre),
+                    position=vec(e.centre),
                     orientation=tuple(float(x) for x in e.axis),
                 )
         for a, b, thesis, between in self._straight_links():
@@ -274,14 +274,13 @@ class PipeNetwork:
 
     def summary(self) -> dict[str, Any]:
         tees = [e for e in self.elements if e.kind == "tee"]
-        g = self.routing_graph
         return {
             "elements": len(self.elements),
             **{f"{k}s": v for k, v in self.counts().items()},
             "transversal_tees": sum(e.orientation == "transversal" for e in tees),
             "longitudinal_tees": sum(e.orientation == "longitudinal" for e in tees),
             "open_ports": len(self.open_ports),
-            "loops": g.number_of_edges() - g.number_of_nodes() + nx.number_connected_components(g),
+            "loops": len(self.connections) - len(self.elements) + 1,
             "length_m": round(sum(e.length for e in self.elements), 6),
             "start": list(self.start),
         }

@@ -1,0 +1,222 @@
+"""The ``piratenav`` command line. Every user error ends in one line on stderr and exit code 2."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any, NoReturn, Sequence
+
+import numpy as np
+
+from piratenav.errors import GenerationError, InputError, PirateNavError
+
+EXIT_USAGE = 2
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports a bad flag in one line instead of usage plus message."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _probability(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a probability in [0, 1], got {text!r}") from None
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"must be a probability in [0, 1], got {value:g}")
+    return value
+
+
+def _static_list(text: str) -> tuple[int, ...]:
+    try:
+        values = tuple(int(part) for part in text.split(",") if part.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected numbers 0-3 separated by commas, got {text!r}") from None
+    if not values or any(v not in (0, 1, 2, 3) for v in values):
+        raise argparse.ArgumentTypeError(f"expected numbers 0-3 separated by commas, got {text!r}")
+    return values
+
+
+def add_network_options(p: argparse.ArgumentParser) -> None:
+    """The generator's flags (shared by ``network generate`` and ``demo``)."""
+    from piratenav.pipes.presets import PRESETS
+
+    g = p.add_argument_group("network")
+    g.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    g.add_argument("--segments", type=int, help="number of segments, each ending in a bend (default 5)")
+    g.add_argument("--first-length", type=int, help="straights in the first segment (default 4)")
+    g.add_argument("--min-length", type=int, help="minimum straights in later segments (default 2)")
+    g.add_argument("--max-length", type=int, help="maximum straights in later segments (default 5)")
+    g.add_argument("--p-tee", type=_probability, help="probability a bend is a tee (default 0.5)")
+    g.add_argument("--p-transversal", type=_probability, help="probability a tee is transversal (default 0.5)")
+    g.add_argument("--p-reducer", type=_probability, help="probability a segment has a reducer (default 0.2)")
+    g.add_argument("--p-wide-start", type=_probability, help="probability the start is 1.2x wide (default 0.5)")
+    g.add_argument("--start", choices=("horizontal", "up", "down", "random"), help="start orientation")
+    g.add_argument("--sharp-corners", action="store_true", default=None, help="mitred corners")
+    g.add_argument("--closed", action="store_true", default=None, help="closed (looping) network, §5.1.3")
+    g.add_argument("--loops", choices=("1", "2", "random"), help="loops of a closed network (default random)")
+    g.add_argument("--diameter", type=float, dest="nominal_diameter", help="nominal inner diameter, m (0.1)")
+    g.add_argument("--preset", choices=tuple(PRESETS), help="a named single-element network")
+    g.add_argument("--wide", action="store_true", help="preset: start in the wide pipe")
+    g.add_argument("--rotation", type=int, default=0, choices=(0, 1, 2, 3),
+                   help="preset: rotation of the corner or longitudinal tee branch")
+    g.add_argument("--static", type=_static_list, help="static network: numbers 0-3, e.g. 0,1,3 (§5.1.2)")
+
+
+_FLAG_OF = {"nominal_diameter": "--diameter"}
+_NETWORK_FLAGS = {
+    "--segments", "--first-length", "--min-length", "--max-length", "--p-tee", "--p-transversal",
+    "--p-reducer", "--p-wide-start", "--start", "--sharp-corners", "--closed", "--loops", "--static"}
+
+
+def network_from_args(args: argparse.Namespace) -> Any:
+    """Generate the network the flags describe."""
+    from piratenav.pipes.config import NetworkConfig
+    from piratenav.pipes.generate import generate
+    from piratenav.pipes.presets import preset
+
+    options = {
+        key: getattr(args, key) for key in (
+            "segments", "first_length", "min_length", "max_length", "p_tee", "p_transversal",
+            "p_reducer", "p_wide_start", "start", "sharp_corners", "closed", "nominal_diameter",
+            "static")
+    }
+    if args.loops is not None:
+        options["loops"] = args.loops if args.loops == "random" else int(args.loops)
+    try:
+        config = NetworkConfig.from_options(**options)
+    except InputError as err:
+        flag = "--" + err.field.replace("_", "-")
+        flag = _FLAG_OF.get(err.field, flag if flag in _NETWORK_FLAGS else err.field)
+        raise InputError(flag, err.message) from None
+    if args.preset:
+        return preset(args.preset, wide=args.wide, rotation=args.rotation, config=config)
+    return generate(config, np.random.default_rng(args.seed), meta={"seed": args.seed})
+
+
+def _cmd_generate(args: argparse.Namespace) -> int:
+    net = network_from_args(args)
+    if args.output is None:
+        print(net.to_json())
+    else:
+        net.save(args.output)
+    _write_pictures(net, args.png, args.stl, args.graph_png)
+    if args.output is not None:
+        print(json.dumps({"network": str(args.output), **net.summary()}))
+    return 0
+
+
+def _write_pictures(net: Any, png: Path | None, stl: Path | None, graph_png: Path | None = None,
+                    waypoints: list[int] | None = None) -> None:
+    if png is not None:
+        from piratenav.pipes.plot import plot_network
+
+        plot_network(net, png, waypoints=waypoints)
+    if graph_png is not None:
+        from piratenav.pipes.plot import plot_graph
+
+        plot_graph(net, graph_png, waypoints=waypoints)
+    if stl is not None:
+        from piratenav.pipes.geometry import export_stl
+
+        export_stl(net, stl)
+
+
+def _cmd_path(args: argparse.Namespace) -> int:
+    from piratenav.pipes.network import PipeNetwork
+    from piratenav.pipes.planning import plan_route
+
+    net = PipeNetwork.load(args.network)
+    route = plan_route(net, target=args.to, method=args.method)
+    if args.png is not None:
+        _write_pictures(net, args.png, None, waypoints=[w.index for w in route.waypoints])
+    print(json.dumps(route.to_dict()))
+    return 0
+
+
+def _cmd_show(args: argparse.Namespace) -> int:
+    from piratenav.pipes.network import PipeNetwork
+
+    net = PipeNetwork.load(args.network)
+    _write_pictures(net, args.output, args.stl, args.graph_png)
+    print(json.dumps({"network": str(args.network), **net.summary()}))
+    return 0
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from piratenav.pipes.planning import plan_route
+
+    out = Path(args.out)
+    net = network_from_args(args)
+    route = plan_route(net)
+    net.save(out / "network.json")
+    _write_pictures(net, out / "network.png", out / "network.stl", out / "graph.png",
+                    waypoints=[w.index for w in route.waypoints])
+    summary = {"out": str(out), "seed": args.seed, **net.summary(),
+               "route_to": route.target, "route_waypoints": len(route.waypoints)}
+    print(json.dumps(summary))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="piratenav", description=__doc__)
+    from piratenav import __version__
+
+    parser.add_argument("--version", action="version", version=f"piratenav {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    demo = sub.add_parser("demo", help="the main job on its defaults: a random network, its "
+                                       "JSON, pictures, STL and planned route")
+    add_network_options(demo)
+    demo.add_argument("--out", default="runs/demo", help="output folder (default runs/demo)")
+    demo.set_defaults(func=_cmd_demo)
+
+    net = sub.add_parser("network", help="generate, plan through and draw pipe networks")
+    net_sub = net.add_subparsers(dest="network_command", required=True, parser_class=_Parser)
+    gen = net_sub.add_parser("generate", help="generate a network (§5.1) and write its JSON")
+    add_network_options(gen)
+    gen.add_argument("-o", "--output", type=Path, help="network JSON to write (default: stdout)")
+    gen.add_argument("--png", type=Path, help="also draw it in 3D (fig. 5.2)")
+    gen.add_argument("--graph-png", type=Path, help="also draw its graph (fig. 5.3)")
+    gen.add_argument("--stl", type=Path, help="also export the pipe as STL")
+    gen.set_defaults(func=_cmd_generate)
+
+    path = net_sub.add_parser("path", help="plan a route (§5.2); prints JSON waypoints")
+    path.add_argument("network", type=Path)
+    path.add_argument("--to", type=int, help="target straight element (default: last added)")
+    path.add_argument("--method", choices=("thesis", "shortest"), default="thesis")
+    path.add_argument("--png", type=Path, help="also draw the route (fig. 5.7)")
+    path.set_defaults(func=_cmd_path)
+
+    show = net_sub.add_parser("show", help="draw a network file")
+    show.add_argument("network", type=Path)
+    show.add_argument("-o", "--output", type=Path, required=True, help="PNG to write")
+    show.add_argument("--graph-png", type=Path, help="also draw its graph (fig. 5.3)")
+    show.add_argument("--stl", type=Path, help="also export STL")
+    show.set_defaults(func=_cmd_show)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except InputError as err:
+        print(f"piratenav: error: {err.field}: {err.message}", file=sys.stderr)
+    except GenerationError as err:
+        print(f"piratenav: error: generator: {err}", file=sys.stderr)
+    except PirateNavError as err:
+        print(f"piratenav: error: {err}", file=sys.stderr)
+    except OSError as err:
+        print(f"piratenav: error: {getattr(err, 'filename', '') or ''}: {err.strerror or err}", file=sys.stderr)
+    return EXIT_USAGE
+
+
+if __name__ == "__main__":
+    sys.exit(main())
