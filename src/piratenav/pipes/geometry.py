@@ -1,0 +1,518 @@
+"""Pipe geometry: MuJoCo collision pieces and triangle meshes of the elements of §5.1.1.
+
+MuJoCo collides a mesh by its convex hull, which would close the bore, so the inner wall is
+built from rings of thin boxes (``BoxPiece``) whose inner faces lie on the inner wall and which
+overlap their neighbours a little so nothing slips through a seam. Where a tee's branch opens
+into its run, a box is left out when most of its inner face (5 of 9 points of a 3×3 grid) lies
+in the other pipe's bore. This module is pure numpy (no MuJoCo import).
+
+The meshes (``element_mesh``, ``network_mesh``, ``export_stl``) are watertight solids of the pipe
+walls — for pictures and STL export, not for collision.
+
+Box frame convention: local x runs along the pipe (the cone's generator for a reducer), local z
+is the wall's outward normal (the thickness), local y completes a right-handed frame. A box's
+inner face is its −z face.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from piratenav.errors import InputError
+from piratenav.pipes.elements import Element, reference_perpendicular
+from piratenav.pipes.network import WALL_THICKNESS, PipeNetwork, atomic_write_bytes
+
+__all__ = [
+    "BoxPiece",
+    "GeometryConfig",
+    "PieceArrays",
+    "collision_pieces",
+    "element_piece_arrays",
+    "network_collision_pieces",
+    "network_piece_arrays",
+    "element_mesh",
+    "network_mesh",
+    "export_stl",
+]
+
+#: (positions (N,3), quats (N,4) as w,x,y,z, half_sizes (N,3), element ids (N,)).
+PieceArrays = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+#: Inner-face sample grid for the tee drop rule: 5 of these 9 points inside the other bore.
+_GRID = np.array([(a, b) for a in (-1.0, 0.0, 1.0) for b in (-1.0, 0.0, 1.0)])
+_DROP_VOTES = 5
+#: Shortest box a mitre leg may end with (metres), for legs shorter than the pipe's radius.
+_MIN_LEG = 1e-3
+
+
+# ---- public types ------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class BoxPiece:
+    """One collision box: centre, orientation (MuJoCo order w, x, y, z), half sizes, element."""
+
+    position: np.ndarray
+    quat: np.ndarray
+    half_size: np.ndarray
+    element: int
+
+
+@dataclass(frozen=True)
+class GeometryConfig:
+    """How the inner wall is tiled with boxes (thesis §5.1.1 pipes, built for MuJoCo).
+
+    ``slice_length``: box length along the centreline (corners: at most this arc length on the
+    centreline); ``junction_slice``: the finer length within one diameter of a tee's junction;
+    ``overlap``: fractional overlap of neighbouring boxes, along and around the pipe.
+    """
+
+    boxes_per_ring: int = 24
+    slice_length: float = 0.03
+    junction_slice: float = 0.008
+    wall_thickness: float = WALL_THICKNESS
+    overlap: float = 0.15
+
+    def __post_init__(self) -> None:
+        if isinstance(self.boxes_per_ring, bool) or not isinstance(self.boxes_per_ring, (int, np.integer)):
+            raise InputError("boxes_per_ring", "must be an integer")
+        if not 8 <= self.boxes_per_ring <= 512:
+            raise InputError("boxes_per_ring", f"must be between 8 and 512, got {self.boxes_per_ring}")
+        for name in ("slice_length", "junction_slice", "wall_thickness"):
+            value = getattr(self, name)
+            if not np.isfinite(value) or not 0.0 < value <= 1.0:
+                raise InputError(name, f"must be a length in (0, 1] m, got {value}")
+        if self.junction_slice > self.slice_length:
+            raise InputError("junction_slice", "must not exceed slice_length")
+        if not np.isfinite(self.overlap) or not 0.0 <= self.overlap <= 1.0:
+            raise InputError("overlap", f"must be a fraction in [0, 1], got {self.overlap}")
+
+
+_DEFAULT = GeometryConfig()
+
+
+# ---- small vector helpers ----------------------------------------------------------------
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def _perp_frame(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit a, b with (a, b, t) right-handed (a × b = t) for a unit axis ``t``."""
+    a = reference_perpendicular(t)
+    return a, np.cross(t, a)
+
+
+def _mat_to_quat(m: np.ndarray) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) (columns = local axes in world) -> quats (..., 4) w,x,y,z."""
+    shape = m.shape[:-2]
+    m = m.reshape(-1, 3, 3)
+    m00, m11, m22 = m[:, 0, 0], m[:, 1, 1], m[:, 2, 2]
+    # Shepperd's method: pick the best conditioned of four formulas per matrix
+    cand = np.stack([m00 + m11 + m22, m00, m11, m22], axis=1)
+    pick = np.argmax(cand, axis=1)
+    q = np.empty((len(m), 4))
+    w = pick == 0
+    if w.any():
+        s = np.sqrt(1.0 + cand[w, 0]) * 2.0
+        q[w] = np.stack([0.25 * s, (m[w, 2, 1] - m[w, 1, 2]) / s, (m[w, 0, 2] - m[w, 2, 0]) / s,
+                         (m[w, 1, 0] - m[w, 0, 1]) / s], axis=1)
+    x = pick == 1
+    if x.any():
+        s = np.sqrt(1.0 + m00[x] - m11[x] - m22[x]) * 2.0
+        q[x] = np.stack([(m[x, 2, 1] - m[x, 1, 2]) / s, 0.25 * s, (m[x, 0, 1] + m[x, 1, 0]) / s,
+                         (m[x, 0, 2] + m[x, 2, 0]) / s], axis=1)
+    y = pick == 2
+    if y.any():
+        s = np.sqrt(1.0 + m11[y] - m00[y] - m22[y]) * 2.0
+        q[y] = np.stack([(m[y, 0, 2] - m[y, 2, 0]) / s, (m[y, 0, 1] + m[y, 1, 0]) / s, 0.25 * s,
+                         (m[y, 1, 2] + m[y, 2, 1]) / s], axis=1)
+    z = pick == 3
+    if z.any():
+        s = np.sqrt(1.0 + m22[z] - m00[z] - m11[z]) * 2.0
+        q[z] = np.stack([(m[z, 1, 0] - m[z, 0, 1]) / s, (m[z, 0, 2] + m[z, 2, 0]) / s,
+                         (m[z, 1, 2] + m[z, 2, 1]) / s, 0.25 * s], axis=1)
+    q *= np.where(q[:, :1] < 0.0, -1.0, 1.0)  # w >= 0, a canonical sign
+    return q.reshape(*shape, 4)
+
+
+def _slices(length: float, step: float) -> np.ndarray:
+    """Boundaries of ``ceil(length / step)`` equal slices of [0, length]."""
+    n = max(1, int(np.ceil(length / step - 1e-9)))
+    return np.linspace(0.0, length, n + 1)
+
+
+def _graded_slices(length: float, centre: float, halfwidth: float, coarse: float,
+                   fine: float) -> np.ndarray:
+    """Slice boundaries of [0, length], ``fine`` within ``halfwidth`` of ``centre``."""
+    a = min(max(centre - halfwidth, 0.0), length)
+    b = min(max(centre + halfwidth, 0.0), length)
+    parts = [np.zeros(1)]
+    for lo, hi, step in ((0.0, a, coarse), (a, b, fine), (b, length, coarse)):
+        if hi - lo > 1e-9:
+            parts.append(lo + _slices(hi - lo, step)[1:])
+    return np.concatenate(parts)
+
+
+# ---- the ring builder --------------------------------------------------------------------
+
+
+@dataclass
+class _Rings:
+    """Boxes of one tube as (S, N) arrays: positions, frames (local axes as columns), halves."""
+
+    pos: np.ndarray  # (S, N, 3)
+    frame: np.ndarray  # (S, N, 3, 3)
+    half: np.ndarray  # (S, N, 3)
+
+    def flat(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return self.pos.reshape(-1, 3), self.frame.reshape(-1, 3, 3), self.half.reshape(-1, 3)
+
+
+def _ring_angles(n: int) -> tuple[np.ndarray, np.ndarray]:
+    theta = 2.0 * np.pi * np.arange(n) / n
+    return np.cos(theta)[None, :, None], np.sin(theta)[None, :, None]
+
+
+def _ring_boxes(centre: np.ndarray, t: np.ndarray, a: np.ndarray, b: np.ndarray,
+                radius: np.ndarray, half_len: np.ndarray, half_width: np.ndarray,
+                slope: np.ndarray | float, cfg: GeometryConfig) -> _Rings:
+    """Rings of boxes around a centreline, vectorised over stations S and ring angles N.
+
+    ``centre``: (S,1,3) or (S,N,3) centreline point at each box's mid-slice; ``t``, ``a``, ``b``:
+    (S,1,3) unit tangent and the two perpendiculars (a × b = t); ``radius``: (S,1) inner radius
+    at mid-slice; ``half_len``: (S,1) or (S,N) half length along the wall; ``half_width``: (S,1)
+    half width around the ring; ``slope``: dr/ds of a cone (0 for a cylinder).
+    """
+    c, s = _ring_angles(cfg.boxes_per_ring)
+    n = c * a + s * b  # outward radial direction (S,N,3)
+    slope = np.asarray(slope, dtype=float)
+    cos_a = 1.0 / np.sqrt(1.0 + slope * slope)
+    sin_a = slope * cos_a
+    cos_a = np.reshape(cos_a, np.shape(cos_a) + (1,)) if np.ndim(cos_a) else cos_a
+    sin_a = np.reshape(sin_a, np.shape(sin_a) + (1,)) if np.ndim(sin_a) else sin_a
+    ex = cos_a * t + sin_a * n  # along the wall
+    ez = -sin_a * t + cos_a * n  # outward wall normal
+    ex, ez = np.broadcast_arrays(ex, ez)
+    ey = np.cross(ez, ex)
+    w = cfg.wall_thickness
+    pos = centre + radius[..., None] * n + 0.5 * w * ez
+    frame = np.broadcast_to(np.stack([ex, ey, ez], axis=-1), pos.shape + (3,))
+    shape = pos.shape[:2]
+    half = np.stack([np.broadcast_to(half_len, shape), np.broadcast_to(half_width, shape),
+                     np.full(shape, 0.5 * w)], axis=-1)
+    return _Rings(pos, frame, half)
+
+
+def _half_width(radius: np.ndarray, cfg: GeometryConfig) -> np.ndarray:
+    """Half width of a box whose ring of N circumscribes a circle of ``radius`` (+ overlap)."""
+    return radius * np.tan(np.pi / cfg.boxes_per_ring) * (1.0 + cfg.overlap)
+
+
+def _line_rings(p0: np.ndarray, t: np.ndarray, bounds: np.ndarray, r0: float, r1: float,
+                length: float, cfg: GeometryConfig) -> _Rings:
+    """A cylinder or cone from ``p0`` along ``t``: radius r0 at s = 0 to r1 at s = ``length``."""
+    a, b = _perp_frame(t)
+    s_mid = 0.5 * (bounds[:-1] + bounds[1:])
+    ds = np.diff(bounds)
+    slope = (r1 - r0) / length
+    r_at = lambda s: r0 + slope * s  # noqa: E731
+    r_mid = r_at(s_mid)
+    r_big = np.maximum(r_at(bounds[:-1]), r_at(bounds[1:]))
+    half_len = 0.5 * ds * np.sqrt(1.0 + slope * slope) * (1.0 + cfg.overlap)
+    centre = p0[None, None, :] + s_mid[:, None, None] * t[None, None, :]
+    col = lambda v: v[:, None]  # noqa: E731
+    return _ring_boxes(centre, t[None, None, :], a[None, None, :], b[None, None, :], col(r_mid),
+                       col(half_len), col(_half_width(r_big, cfg)), slope, cfg)
+
+
+def _torus_rings(e: Element, cfg: GeometryConfig) -> _Rings:
+    """A smooth 90° bend: slices along the arc, each box tangent at its mid-slice and long enough
+    (at its farthest corner from the bend axis) to overlap its neighbours."""
+    p0 = e.ports[0].pos
+    t_in, t_out = -e.ports[0].dir, e.ports[1].dir
+    big_r = e.bend_radius
+    r = e.ports[0].diameter / 2.0
+    centre0 = p0 + big_r * t_out  # the bend's axis passes through here
+    n_slices = max(1, int(np.ceil(big_r * np.pi / 2.0 / cfg.slice_length - 1e-9)))
+    dphi = np.pi / 2.0 / n_slices
+    phi = (np.arange(n_slices) + 0.5) * dphi
+    cp, sp = np.cos(phi)[:, None], np.sin(phi)[:, None]
+    e_out = -cp * t_out + sp * t_in  # from the bend axis to the centreline
+    pts = centre0 + big_r * e_out
+    tan = sp * t_out + cp * t_in
+    a = -e_out  # towards the bend axis
+    b = np.cross(tan, a)
+    hw = _half_width(np.array([r]), cfg)[0]
+    c, s = _ring_angles(cfg.boxes_per_ring)
+    # farthest distance from the bend axis over the box's outer face corners (a = -e_out)
+    rho = big_r - (r + cfg.wall_thickness) * c[..., 0] + hw * np.abs(s[..., 0])
+    half_len = np.maximum(rho, 1e-6) * np.tan(dphi / 2.0) * (1.0 + cfg.overlap)  # (1, N)
+    half_len = np.broadcast_to(half_len, (n_slices, cfg.boxes_per_ring))
+    return _ring_boxes(pts[:, None, :], tan[:, None, :], a[:, None, :], b[:, None, :],
+                       np.full((n_slices, 1), r), half_len, np.full((n_slices, 1), hw), 0.0, cfg)
+
+
+def _mitre_leg(port: np.ndarray, heading: np.ndarray, turn: np.ndarray, leg: float, r: float,
+               cfg: GeometryConfig) -> _Rings:
+    """One leg of a mitred corner, from ``port`` towards the vertex along ``heading``; the pipe
+    turns to ``turn`` there. Each box column ends where its face (inner face on the inside of
+    the bend, outer face on the outside) has crossed the mitre plane at every corner, so the two
+    legs close the mitre; the column's last box ends flush there, not beyond."""
+    a = turn
+    b = np.cross(heading, a)
+    hw = _half_width(np.array([r]), cfg)[0]
+    c, s = _ring_angles(cfg.boxes_per_ring)
+    c, s = c[..., 0], s[..., 0]  # (1, N): lateral components along `turn`, around-ring along b
+    w = cfg.wall_thickness
+    # the mitre plane through the vertex has normal (heading + turn): a wall point at lateral
+    # offset `y` along `turn` reaches it at leg - y from the port
+    lateral_reach = np.maximum(-r * c, -(r + w) * c) + hw * np.abs(s)
+    x_end = np.maximum(leg + lateral_reach, _MIN_LEG)  # (1, N)
+    n_slices = max(1, int(np.ceil(leg / cfg.slice_length - 1e-9)))
+    frac = (np.arange(n_slices) + 0.5)[:, None] / n_slices
+    ds = x_end / n_slices  # (1, N)
+    mid = frac * x_end  # (S, N)
+    half_len = np.broadcast_to(0.5 * ds * (1.0 + cfg.overlap), (n_slices, cfg.boxes_per_ring)).copy()
+    # the last box ends flush at x_end
+    mid[-1] -= 0.5 * ds[0] * cfg.overlap
+    centre = port[None, None, :] + mid[..., None] * heading[None, None, :]
+    one = lambda v: v[None, None, :]  # noqa: E731
+    return _ring_boxes(centre, one(heading), one(a), one(b), np.full((n_slices, 1), r), half_len,
+                       np.full((n_slices, 1), hw), 0.0, cfg)
+
+
+def _face_samples(pos: np.ndarray, frame: np.ndarray, half: np.ndarray,
+                  overlap: float) -> np.ndarray:
+    """(M, 9, 3) points of a 3×3 grid over each box's nominal inner face (without overlap)."""
+    inner = pos - half[:, 2:3] * frame[:, :, 2]
+    hx = half[:, 0:1] / (1.0 + overlap)
+    hy = half[:, 1:2] / (1.0 + overlap)
+    return (inner[:, None, :]
+            + (_GRID[None, :, 0:1] * hx[:, None, :]) * frame[:, None, :, 0]
+            + (_GRID[None, :, 1:2] * hy[:, None, :]) * frame[:, None, :, 1])
+
+
+def _dist_to_axis(pts: np.ndarray, origin: np.ndarray, axis: np.ndarray) -> np.ndarray:
+    rel = pts - origin
+    return np.linalg.norm(rel - (rel @ axis)[..., None] * axis, axis=-1)
+
+
+def _tee_boxes(e: Element, cfg: GeometryConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A tee: the run tube and the branch tube from the run's wall to port 2, each leaving out
+    the boxes whose inner face lies mostly (5 of 9 points) in the other pipe's bore."""
+    p0, p1, p2 = (port.pos for port in e.ports)
+    r = e.ports[0].diameter / 2.0
+    d = 2.0 * r
+    run_len = float(np.linalg.norm(p1 - p0))
+    t_run = (p1 - p0) / run_len
+    centre = 0.5 * (p0 + p1)
+    arm = float(np.linalg.norm(p2 - centre))
+    t_br = (p2 - centre) / arm
+    run_b = _graded_slices(run_len, run_len / 2.0, d, cfg.slice_length, cfg.junction_slice)
+    br_b = _graded_slices(arm, 0.0, d, cfg.slice_length, cfg.junction_slice)
+    run = _line_rings(p0, t_run, run_b, r, r, run_len, cfg).flat()
+    br = _line_rings(centre, t_br, br_b, r, r, arm, cfg).flat()
+    # run boxes in the branch's bore: near the branch axis and on the branch's side of the run
+    f = _face_samples(*run, cfg.overlap)
+    inside = (_dist_to_axis(f, centre, t_br) < r) & ((f - centre) @ t_br > 0.0)
+    keep_run = inside.sum(axis=1) < _DROP_VOTES
+    # branch boxes in the run's bore
+    f = _face_samples(*br, cfg.overlap)
+    inside = _dist_to_axis(f, centre, t_run) < r
+    keep_br = inside.sum(axis=1) < _DROP_VOTES
+    return tuple(np.concatenate([x[keep_run], y[keep_br]])  # type: ignore[return-value]
+                 for x, y in zip(run, br))
+
+
+def _element_boxes(e: Element, cfg: GeometryConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(positions (M,3), frames (M,3,3), half sizes (M,3)) of one element's boxes."""
+    if e.kind in ("straight", "reducer"):
+        p0, p1 = e.ports[0].pos, e.ports[1].pos
+        length = float(np.linalg.norm(p1 - p0))
+        t = (p1 - p0) / length
+        bounds = _slices(length, cfg.slice_length)
+        return _line_rings(p0, t, bounds, e.ports[0].diameter / 2.0, e.ports[1].diameter / 2.0,
+                           length, cfg).flat()
+    if e.kind == "corner":
+        if not e.sharp:
+            return _torus_rings(e, cfg).flat()
+        r = e.ports[0].diameter / 2.0
+        t_in, t_out = -e.ports[0].dir, e.ports[1].dir
+        leg = e.bend_radius
+        legs = (_mitre_leg(e.ports[0].pos, t_in, t_out, leg, r, cfg).flat(),
+                _mitre_leg(e.ports[1].pos, -t_out, -t_in, leg, r, cfg).flat())
+        return tuple(np.concatenate(parts) for parts in zip(*legs))  # type: ignore[return-value]
+    if e.kind == "tee":
+        return _tee_boxes(e, cfg)
+    raise InputError(f"elements[{e.index}].kind", f"unknown element kind {e.kind!r}")
+
+
+# ---- public collision API ----------------------------------------------------------------
+
+
+def element_piece_arrays(element: Element, config: GeometryConfig = _DEFAULT) -> PieceArrays:
+    """One element's boxes as arrays (positions, quats w-x-y-z, half sizes, element ids)."""
+    pos, frame, half = _element_boxes(element, config)
+    return pos, _mat_to_quat(frame), half, np.full(len(pos), element.index, dtype=np.int64)
+
+
+def collision_pieces(element: Element, config: GeometryConfig = _DEFAULT) -> list[BoxPiece]:
+    """The inner wall of one element (§5.1.1) as rings of thin overlapping boxes."""
+    pos, quat, half, ids = element_piece_arrays(element, config)
+    return [BoxPiece(pos[i], quat[i], half[i], int(ids[i])) for i in range(len(pos))]
+
+
+def network_piece_arrays(network: PipeNetwork, config: GeometryConfig = _DEFAULT) -> PieceArrays:
+    """All elements' boxes as arrays (positions (N,3), quats (N,4) w-x-y-z, half sizes (N,3),
+    element ids (N,)): the fast path for building a MuJoCo model every episode."""
+    parts = [_element_boxes(e, config) for e in network.elements]
+    pos = np.concatenate([p[0] for p in parts])
+    quat = _mat_to_quat(np.concatenate([p[1] for p in parts]))
+    half = np.concatenate([p[2] for p in parts])
+    ids = np.concatenate([np.full(len(p[0]), e.index, dtype=np.int64)
+                          for p, e in zip(parts, network.elements)])
+    return pos, quat, half, ids
+
+
+def network_collision_pieces(network: PipeNetwork,
+                             config: GeometryConfig = _DEFAULT) -> list[BoxPiece]:
+    """All elements' boxes as :class:`BoxPiece` objects (see :func:`network_piece_arrays`)."""
+    pos, quat, half, ids = network_piece_arrays(network, config)
+    return [BoxPiece(pos[i], quat[i], half[i], int(ids[i])) for i in range(len(pos))]
+
+
+# ---- triangle meshes ---------------------------------------------------------------------
+
+
+def _tube_mesh(inner: np.ndarray, outer: np.ndarray) -> trimesh.Trimesh:
+    """A watertight wall from rings of vertices (S, K, 3) inner and outer (same winding about
+    the path: angle increasing counter-clockwise seen looking along the path), closed by end
+    annuli."""
+    s, k = inner.shape[:2]
+    verts = np.concatenate([inner.reshape(-1, 3), outer.reshape(-1, 3)])
+    off = s * k
+    i = np.arange(s - 1)[:, None]
+    j = np.arange(k)[None, :]
+    a = i * k + j
+    b = i * k + (j + 1) % k
+    c = (i + 1) * k + (j + 1) % k
+    d = (i + 1) * k + j
+    a, b, c, d = (x.ravel() for x in (a, b, c, d))
+    # outer wall faces outward, inner wall faces the bore
+    faces = [np.stack([a + off, b + off, c + off], 1), np.stack([a + off, c + off, d + off], 1),
+             np.stack([a, c, b], 1), np.stack([a, d, c], 1)]
+    j = np.arange(k)
+    jn = (j + 1) % k
+    # start annulus faces backwards (−path), end annulus forwards
+    faces += [np.stack([j, jn + off, j + off], 1), np.stack([j, jn, jn + off], 1)]
+    e0 = (s - 1) * k
+    faces += [np.stack([e0 + j, e0 + j + off, e0 + jn + off], 1),
+              np.stack([e0 + j, e0 + jn + off, e0 + jn], 1)]
+    return trimesh.Trimesh(verts, np.concatenate(faces), process=True)
+
+
+def _rings(centres: np.ndarray, a: np.ndarray, b: np.ndarray, radius: np.ndarray,
+           segments: int) -> np.ndarray:
+    """(S, K, 3) circle vertices: centres (S,3), perpendiculars a, b (S,3), radii (S,)."""
+    theta = 2.0 * np.pi * np.arange(segments) / segments
+    c, s = np.cos(theta)[None, :, None], np.sin(theta)[None, :, None]
+    return centres[:, None, :] + radius[:, None, None] * (c * a[:, None, :] + s * b[:, None, :])
+
+
+def _straight_mesh(p0: np.ndarray, p1: np.ndarray, r0: float, r1: float, segments: int,
+                   wall: float) -> trimesh.Trimesh:
+    t = _unit(p1 - p0)
+    a, b = _perp_frame(t)
+    cen = np.stack([p0, p1])
+    aa, bb = np.stack([a, a]), np.stack([b, b])
+    radius = np.array([r0, r1])
+    return _tube_mesh(_rings(cen, aa, bb, radius, segments),
+                      _rings(cen, aa, bb, radius + wall, segments))
+
+
+def _corner_mesh(e: Element, segments: int, wall: float) -> trimesh.Trimesh:
+    p0, p1 = e.ports[0].pos, e.ports[1].pos
+    t_in, t_out = -e.ports[0].dir, e.ports[1].dir
+    big_r = e.bend_radius
+    r = e.ports[0].diameter / 2.0
+    b = np.cross(t_in, t_out)  # the bend's axis; (t_out, b, t_in) is right-handed
+    if e.sharp:
+        vertex = p0 + big_r * t_in
+        theta = 2.0 * np.pi * np.arange(segments) / segments
+        c, s = np.cos(theta)[:, None], np.sin(theta)[:, None]
+        out = []
+        for rad in (r, r + wall):
+            lat = rad * (c * t_out + s * b)  # offset around leg 1's axis
+            ring0 = p0 + lat
+            # the mitre plane x + y = 0 (x along t_in past the vertex, y along t_out)
+            ring1 = vertex - rad * c * t_in + rad * s * b + rad * c * t_out
+            ring2 = p1 - rad * c * t_in + rad * s * b
+            out.append(np.stack([ring0, ring1, ring2]))
+        return _tube_mesh(out[0], out[1])
+    centre0 = p0 + big_r * t_out
+    n = max(2, int(np.ceil(segments / 4.0))) + 1
+    phi = np.linspace(0.0, np.pi / 2.0, n)[:, None]
+    e_out = -np.cos(phi) * t_out + np.sin(phi) * t_in
+    pts = centre0 + big_r * e_out
+    tan = np.sin(phi) * t_out + np.cos(phi) * t_in
+    aa = -e_out
+    bb = np.cross(tan, aa)
+    rings = [_rings(pts, aa, bb, np.full(n, rad), segments) for rad in (r, r + wall)]
+    return _tube_mesh(rings[0], rings[1])
+
+
+def _cylinder(p0: np.ndarray, p1: np.ndarray, radius: float, segments: int) -> trimesh.Trimesh:
+    return trimesh.creation.cylinder(radius=radius, segment=np.stack([p0, p1]), sections=segments)
+
+
+def _tee_mesh(e: Element, segments: int, wall: float) -> trimesh.Trimesh:
+    p0, p1, p2 = (port.pos for port in e.ports)
+    r = e.ports[0].diameter / 2.0
+    centre = 0.5 * (p0 + p1)
+    t_run, t_br = _unit(p1 - p0), _unit(p2 - centre)
+    eps = max(1e-3, 0.05 * r)  # bores poke out of the ends so the difference opens them
+    outer = trimesh.boolean.union([_cylinder(p0, p1, r + wall, segments),
+                                   _cylinder(centre, p2, r + wall, segments)], engine="manifold")
+    bores = trimesh.boolean.union([_cylinder(p0 - eps * t_run, p1 + eps * t_run, r, segments),
+                                   _cylinder(centre, p2 + eps * t_br, r, segments)],
+                                  engine="manifold")
+    return trimesh.boolean.difference([outer, bores], engine="manifold")
+
+
+def element_mesh(element: Element, segments: int = 32,
+                 wall_thickness: float = WALL_THICKNESS) -> trimesh.Trimesh:
+    """A watertight solid of one element's wall (§5.1.1): inner and outer surfaces, end annuli."""
+    if segments < 3:
+        raise InputError("segments", f"must be at least 3, got {segments}")
+    if not wall_thickness > 0.0:
+        raise InputError("wall_thickness", f"must be positive, got {wall_thickness}")
+    e = element
+    if e.kind in ("straight", "reducer"):
+        return _straight_mesh(e.ports[0].pos, e.ports[1].pos, e.ports[0].diameter / 2.0,
+                              e.ports[1].diameter / 2.0, segments, wall_thickness)
+    if e.kind == "corner":
+        return _corner_mesh(e, segments, wall_thickness)
+    if e.kind == "tee":
+        return _tee_mesh(e, segments, wall_thickness)
+    raise InputError(f"elements[{e.index}].kind", f"unknown element kind {e.kind!r}")
+
+
+def network_mesh(network: PipeNetwork, segments: int = 32,
+                 wall_thickness: float = WALL_THICKNESS) -> trimesh.Trimesh:
+    """All elements' meshes concatenated (each a watertight solid; not unioned)."""
+    meshes = [element_mesh(e, segments, wall_thickness) for e in network.elements]
+    return trimesh.util.concatenate(meshes)
+
+
+def export_stl(network: PipeNetwork, path: str | os.PathLike[str], segments: int = 32,
+               wall_thickness: float = WALL_THICKNESS) -> Path:
+    """Write the network's mesh as binary STL, atomically (temp file, then rename)."""
+    data = network_mesh(network, segments, wall_thickness).export(file_type="stl")
+    return atomic_write_bytes(path, data)
