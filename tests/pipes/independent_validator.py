@@ -58,6 +58,7 @@ class _Port:
 class _Elem:
     def __init__(self, index: int, kind: str, ports: list[_Port], sharp: bool) -> None:
         self.index, self.kind, self.ports, self.sharp = index, kind, ports, sharp
+        self.shape_ok = True
 
     @property
     def radius(self) -> float:
@@ -150,7 +151,8 @@ def _parse_element(k: int, raw: object, problems: list[str]) -> _Elem | None:
     e = _Elem(k, kind, ports, sharp)
     before = len(problems)
     _check_shape(e, where, problems)
-    return e if len(problems) == before else None
+    e.shape_ok = len(problems) == before
+    return e
 
 
 def _same(a: float, b: float) -> bool:
@@ -283,7 +285,7 @@ def validate(doc: dict, *, axis_aligned: bool = True) -> list[str]:
         a = elems[i].ports[q] if elems[i] else None
         b = elems[j].ports[s] if elems[j] else None
         if a is None or b is None:
-            continue  # the element's own problem is already reported
+            continue  # the element's ports could not be read; already reported
         gap = float(np.linalg.norm(a.p - b.p))
         if gap > POS_TOL:
             problems.append(f"{where}: ports [{i}, {q}] and [{j}, {s}] are {gap:.6g} m apart")
@@ -330,7 +332,7 @@ def overlaps(elems: list[_Elem | None], links: list[tuple[int, int]]) -> list[st
     tee), sample pairs that both lie within that distance of the joints with C are the
     legitimate joint and are not counted. Elements with problems of their own are skipped.
     """
-    good = {e.index: e for e in elems if e is not None}
+    good = {e.index: e for e in elems if e is not None and e.shape_ok}
     if not good:
         return []
     adj: dict[int, set[int]] = {k: set() for k in good}
