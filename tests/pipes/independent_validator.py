@@ -100,9 +100,10 @@ def _parse_element(k: int, raw: object, problems: list[str]) -> _Elem | None:
         return None
     ok = True
     if raw.get("index") != k or not _is_int(raw.get("index")):
-        problems.append(f"{where}.index: is {raw.get('index')!r}, expected {k} (indices 0..n-1 in order)")
+        problems.append(f"{where}.index: is {raw.get('index')!r}, expected {k} "
+                        "(indices 0..n-1 in order)")
     kind = raw.get("kind")
-    if kind not in PORTS:
+    if not isinstance(kind, str) or kind not in PORTS:
         problems.append(f"{where}.kind: {kind!r} is not one of {sorted(PORTS)}")
         return None
     sharp = raw.get("sharp", False)
@@ -139,7 +140,8 @@ def _parse_element(k: int, raw: object, problems: list[str]) -> _Elem | None:
             problems.append(f"{pw}.direction: must be 3 finite numbers")
             ok = False
         elif abs(float(np.linalg.norm(dirn)) - 1.0) > DIR_TOL:
-            problems.append(f"{pw}.direction: not a unit vector (length {np.linalg.norm(dirn):.9g})")
+            problems.append(f"{pw}.direction: not a unit vector "
+                            f"(length {np.linalg.norm(dirn):.9g})")
             ok = False
         if not _is_num(dia) or dia <= 0:
             problems.append(f"{pw}.diameter: must be a positive number")
@@ -207,7 +209,8 @@ def _check_shape(e: _Elem, where: str, problems: list[str]) -> None:
         arm = p[2] - mid
         along = float(np.dot(arm, d[2]))
         if abs(float(np.dot(d[2], d[1]))) > DIR_TOL:
-            problems.append(f"{where}.ports[2].direction: the branch is not perpendicular to the run")
+            problems.append(f"{where}.ports[2].direction: "
+                            "the branch is not perpendicular to the run")
         elif along <= POS_TOL or float(np.linalg.norm(arm - along * d[2])) > POS_TOL:
             problems.append(f"{where}.ports[2].position: the branch does not leave the run's "
                             "midpoint along its direction")
@@ -243,7 +246,8 @@ def validate(doc: dict, *, axis_aligned: bool = True) -> list[str]:
         return problems
     n = len(raw_elements)
     elems = [_parse_element(k, raw, problems) for k, raw in enumerate(raw_elements)]
-    n_ports = [PORTS.get(r.get("kind"), 0) if isinstance(r, dict) else 0 for r in raw_elements]
+    n_ports = [PORTS.get(r.get("kind"), 0) if isinstance(r, dict) and isinstance(r.get("kind"), str)
+               else 0 for r in raw_elements]
 
     if axis_aligned:
         for e in elems:

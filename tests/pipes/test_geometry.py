@@ -387,6 +387,17 @@ def test_tee_drop_rule_leaves_run_wall_opposite_branch() -> None:
 # ---- meshes ------------------------------------------------------------------------------
 
 
+def contains(m: trimesh.Trimesh, points: np.ndarray) -> np.ndarray:
+    """Inside the closed mesh, by the winding number (no rtree needed)."""
+    tri = m.triangles[None, :, :, :] - points[:, None, None, :]
+    a, b, c = tri[:, :, 0], tri[:, :, 1], tri[:, :, 2]
+    la, lb, lc = (np.linalg.norm(x, axis=-1) for x in (a, b, c))
+    num = np.einsum("pti,pti->pt", a, np.cross(b, c))
+    den = (la * lb * lc + np.einsum("pti,pti->pt", a, b) * lc
+           + np.einsum("pti,pti->pt", a, c) * lb + np.einsum("pti,pti->pt", b, c) * la)
+    return np.abs((2 * np.arctan2(num, den)).sum(axis=1) / (4 * np.pi)) > 0.5
+
+
 def shell(r: float) -> float:
     return np.pi * ((r + W) ** 2 - r**2)
 
@@ -437,12 +448,12 @@ def test_tee_mesh(frame, d, transversal) -> None:
     t_run = (p1 - p0) / (2 * arm)
     # the branch bore opens into the run: its axis is hollow from the run's far wall to port 2
     axis_pts = centre + np.linspace(-r + 1e-3, arm - 1e-3, 50)[:, None] * t_br
-    assert not m.contains(axis_pts).any()
+    assert not contains(m, axis_pts).any()
     # ... but the walls are solid, the run's wall opposite the branch included
     side = np.cross(t_run, t_br)
     wall_pts = np.array([centre - (r + W / 2) * t_br, centre + 0.5 * arm * t_br + (r + W / 2) * side,
                          centre + 0.8 * arm * t_run + (r + W / 2) * t_br])
-    assert m.contains(wall_pts).all()
+    assert contains(m, wall_pts).all()
 
 
 # ---- networks ----------------------------------------------------------------------------

@@ -193,6 +193,9 @@ def test_axis_alignment_is_optional(doc: dict[str, Any]) -> None:
 
 @pytest.mark.parametrize("garbage", [
     [], {}, {"elements": []}, {"elements": ["x"], "connections": "y", "start": None},
+    {"elements": [{"index": [0], "kind": ["tee"], "ports": {}}, {"index": 1, "kind": "corner",
+                   "ports": [1, 2], "sharp": "no", "rotation": 7, "orientation": "up",
+                   "entry_port": 5}], "connections": [[[0, 0], [1, 0]]], "start": [1, 1]},
     {"elements": [{"index": 0, "kind": "tee", "ports": [{"position": [0, 0], "direction": None}] * 3}],
      "connections": [[1, 2], [[0, 0]]], "start": [0, 9]},
     {"format": "piratenav.network", "version": True, "nominal_diameter": float("nan"),

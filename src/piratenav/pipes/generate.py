@@ -27,11 +27,12 @@ from piratenav.pipes.elements import (
     rotate_quarter,
 )
 from piratenav.pipes.network import (
-    CLEARANCE_SPACING,
     WALL_THICKNESS,
     Connection,
     PipeNetwork,
     PortRef,
+    clash,
+    element_samples,
 )
 
 X, Z = np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0])
@@ -97,11 +98,10 @@ class NetworkBuilder:
         """Add ``element``; its entry port joins ``attach``, and each ``(own port, ref)`` in
         ``extra`` joins too (closing a loop). Raises :class:`Collision` on intersection."""
         assert element.index == len(self.elements)
-        points = np.vstack([c.points for c in element.centreline(CLEARANCE_SPACING)])
-        radius = element.max_diameter / 2.0 + self.wall
-        exempt = {ref[0] for _, ref in extra}
-        if attach is not None:
-            exempt.add(attach[0])
+        points, radius = element_samples(element, self.wall)
+        touching = {ref[0] for _, ref in extra} | ({attach[0]} if attach is not None else set())
+        # elements joined to ours through a shared neighbour meet it near that neighbour's ports
+        joints = np.array([p.pos for t in touching for p in self.elements[t].ports]).reshape(-1, 3)
         cells = {tuple(c) for c in np.floor(points / self._cell).astype(int).tolist()}
         candidates: set[int] = set()
         for cx, cy, cz in cells:
@@ -109,9 +109,8 @@ class NetworkBuilder:
                 for dy in (-1, 0, 1):
                     for dz in (-1, 0, 1):
                         candidates |= self._grid.get((cx + dx, cy + dy, cz + dz), set())
-        for j in candidates - exempt:
-            gap = np.min(np.linalg.norm(points[:, None, :] - self._samples[j][None, :, :], axis=2))
-            if gap < radius + self._radius[j] - CLEARANCE_SPACING / 2.0:
+        for j in sorted(candidates - touching):
+            if clash(points, radius, self._samples[j], self._radius[j], joints):
                 raise Collision(f"element {element.index} hits element {j}")
         self.elements.append(element)
         self._samples.append(points)
@@ -194,7 +193,7 @@ def generate(config: NetworkConfig, rng: np.random.Generator,
         return builder.network(info)
     raise GenerationError(
         f"no collision-free network in {config.max_attempts} attempts (max_attempts); "
-        "use fewer segments or shorter segments")
+        "use fewer or shorter segments, or longer elements")
 
 
 def _start(config: NetworkConfig, rng: np.random.Generator) -> tuple[NetworkBuilder, PortRef, float]:

@@ -46,6 +46,11 @@ PieceArrays = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 #: Inner-face sample grid for the tee drop rule: 5 of these 9 points inside the other bore.
 _GRID = np.array([(a, b) for a in (-1.0, 0.0, 1.0) for b in (-1.0, 0.0, 1.0)])
 _DROP_VOTES = 5
+#: Largest gap (metres) between a smooth bend's outer wall and its straight boxes at their ends;
+#: bends are sliced finer than ``slice_length`` where needed.
+_MAX_SAGITTA = 5e-4
+#: Narrow boxes closing each column of a mitre leg on the inside of the bend.
+_MITRE_SPLIT = 4
 #: Shortest box a mitre leg may end with (metres), for legs shorter than the pipe's radius.
 _MIN_LEG = 1e-3
 
@@ -241,6 +246,9 @@ def _torus_rings(e: Element, cfg: GeometryConfig) -> _Rings:
     r = e.ports[0].diameter / 2.0
     centre0 = p0 + big_r * t_out  # the bend's axis passes through here
     n_slices = max(1, int(np.ceil(big_r * np.pi / 2.0 / cfg.slice_length - 1e-9)))
+    # straight boxes on a curved wall: keep the outer wall's sagitta over a slice small
+    half_max = np.arccos(max(1.0 - _MAX_SAGITTA / (big_r + r), -1.0))
+    n_slices = max(n_slices, int(np.ceil(np.pi / 4.0 / half_max - 1e-9)))
     dphi = np.pi / 2.0 / n_slices
     phi = (np.arange(n_slices) + 0.5) * dphi
     cp, sp = np.cos(phi)[:, None], np.sin(phi)[:, None]
@@ -251,8 +259,10 @@ def _torus_rings(e: Element, cfg: GeometryConfig) -> _Rings:
     b = np.cross(tan, a)
     hw = _half_width(np.array([r]), cfg)[0]
     c, s = _ring_angles(cfg.boxes_per_ring)
-    # farthest distance from the bend axis over the box's outer face corners (a = -e_out)
-    rho = big_r - (r + cfg.wall_thickness) * c[..., 0] + hw * np.abs(s[..., 0])
+    # farthest distance from the bend axis over the box's face corners (a = -e_out): the outer
+    # face on the outside of the bend, the inner face on its inside
+    c2 = c[..., 0]
+    rho = big_r + np.maximum(-r * c2, -(r + cfg.wall_thickness) * c2) + hw * np.abs(s[..., 0])
     half_len = np.maximum(rho, 1e-6) * np.tan(dphi / 2.0) * (1.0 + cfg.overlap)  # (1, N)
     half_len = np.broadcast_to(half_len, (n_slices, cfg.boxes_per_ring))
     return _ring_boxes(pts[:, None, :], tan[:, None, :], a[:, None, :], b[:, None, :],
@@ -260,32 +270,59 @@ def _torus_rings(e: Element, cfg: GeometryConfig) -> _Rings:
 
 
 def _mitre_leg(port: np.ndarray, heading: np.ndarray, turn: np.ndarray, leg: float, r: float,
-               cfg: GeometryConfig) -> _Rings:
+               cfg: GeometryConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """One leg of a mitred corner, from ``port`` towards the vertex along ``heading``; the pipe
-    turns to ``turn`` there. Each box column ends where its face (inner face on the inside of
-    the bend, outer face on the outside) has crossed the mitre plane at every corner, so the two
-    legs close the mitre; the column's last box ends flush there, not beyond."""
+    turns to ``turn`` there.
+
+    A box cannot be cut along the mitre plane, so each column of boxes is extended until its
+    face has crossed the plane at every corner (no hole where the legs meet). On the outside of
+    the bend the extra bit lies outside the other leg's bore; on the inside it would jut into
+    it, so there the column ends at its face's first crossing and :data:`_MITRE_SPLIT` narrow
+    boxes, each extended to its own last crossing, close the rest with a small overlap.
+    """
     a = turn
     b = np.cross(heading, a)
-    hw = _half_width(np.array([r]), cfg)[0]
-    c, s = _ring_angles(cfg.boxes_per_ring)
-    c, s = c[..., 0], s[..., 0]  # (1, N): lateral components along `turn`, around-ring along b
-    w = cfg.wall_thickness
+    hw = float(_half_width(np.array([r]), cfg)[0])
+    theta = 2.0 * np.pi * np.arange(cfg.boxes_per_ring) / cfg.boxes_per_ring
+    c, s = np.cos(theta), np.sin(theta)  # along `turn` and along b
+    w, o = cfg.wall_thickness, cfg.overlap
     # the mitre plane through the vertex has normal (heading + turn): a wall point at lateral
-    # offset `y` along `turn` reaches it at leg - y from the port
-    lateral_reach = np.maximum(-r * c, -(r + w) * c) + hw * np.abs(s)
-    x_end = np.maximum(leg + lateral_reach, _MIN_LEG)  # (1, N)
+    # offset y along `turn` reaches it at leg - y from the port. A face point at offset v across
+    # the box has lateral offset r·c + v·s.
+    reach = leg + np.maximum(-r * c, -(r + w) * c)  # inner face inside the bend, outer outside
+    inside = c > 1e-9
+    spread = hw * np.abs(s)
+    x_main = np.maximum(np.where(inside, reach - spread, reach + spread), _MIN_LEG)  # (N,)
     n_slices = max(1, int(np.ceil(leg / cfg.slice_length - 1e-9)))
-    frac = (np.arange(n_slices) + 0.5)[:, None] / n_slices
-    ds = x_end / n_slices  # (1, N)
-    mid = frac * x_end  # (S, N)
-    half_len = np.broadcast_to(0.5 * ds * (1.0 + cfg.overlap), (n_slices, cfg.boxes_per_ring)).copy()
-    # the last box ends flush at x_end
-    mid[-1] -= 0.5 * ds[0] * cfg.overlap
-    centre = port[None, None, :] + mid[..., None] * heading[None, None, :]
+    ds = x_main / n_slices
+    mid = (np.arange(n_slices) + 0.5)[:, None] * ds[None, :]  # (S, N)
+    half_len = np.broadcast_to(0.5 * ds * (1.0 + o), mid.shape).copy()
+    mid[-1] -= 0.5 * ds * o  # the last box ends flush at x_main
+    centre = port + mid[..., None] * heading
     one = lambda v: v[None, None, :]  # noqa: E731
-    return _ring_boxes(centre, one(heading), one(a), one(b), np.full((n_slices, 1), r), half_len,
-                       np.full((n_slices, 1), hw), 0.0, cfg)
+    main = _ring_boxes(centre, one(heading), one(a), one(b), np.full((n_slices, 1), r), half_len,
+                       np.full((n_slices, 1), hw), 0.0, cfg).flat()
+    # narrow end boxes on the inside of the bend
+    k = np.nonzero(inside)[0]
+    m = _MITRE_SPLIT
+    hws = hw / m * (1.0 + o)
+    v_mid = -hw + (np.arange(m) + 0.5) * (2.0 * hw / m)  # (m,)
+    ck, sk = c[k, None], s[k, None]
+    lo_lat = r * ck + np.minimum((v_mid - hws) * sk, (v_mid + hws) * sk)  # (K, m)
+    x_hi = leg - lo_lat
+    x_lo = np.maximum(x_main[k, None] - o * ds[k, None], 0.0)
+    x_hi = np.maximum(x_hi, x_lo + _MIN_LEG)
+    n = ck[..., None] * a + sk[..., None] * b  # (K, 1, 3)
+    ey = np.cross(n, heading)
+    pos = (port + (0.5 * (x_lo + x_hi))[..., None] * heading + (r + 0.5 * w) * n
+           + v_mid[None, :, None] * ey)
+    frame = np.broadcast_to(np.stack([np.broadcast_to(heading, n.shape), ey, n], axis=-1),
+                            pos.shape + (3,))
+    half = np.stack([0.5 * (x_hi - x_lo), np.full(pos.shape[:2], hws),
+                     np.full(pos.shape[:2], 0.5 * w)], axis=-1)
+    return (np.concatenate([main[0], pos.reshape(-1, 3)]),
+            np.concatenate([main[1], frame.reshape(-1, 3, 3)]),
+            np.concatenate([main[2], half.reshape(-1, 3)]))
 
 
 def _face_samples(pos: np.ndarray, frame: np.ndarray, half: np.ndarray,
@@ -346,8 +383,8 @@ def _element_boxes(e: Element, cfg: GeometryConfig) -> tuple[np.ndarray, np.ndar
         r = e.ports[0].diameter / 2.0
         t_in, t_out = -e.ports[0].dir, e.ports[1].dir
         leg = e.bend_radius
-        legs = (_mitre_leg(e.ports[0].pos, t_in, t_out, leg, r, cfg).flat(),
-                _mitre_leg(e.ports[1].pos, -t_out, -t_in, leg, r, cfg).flat())
+        legs = (_mitre_leg(e.ports[0].pos, t_in, t_out, leg, r, cfg),
+                _mitre_leg(e.ports[1].pos, -t_out, -t_in, leg, r, cfg))
         return tuple(np.concatenate(parts) for parts in zip(*legs))  # type: ignore[return-value]
     if e.kind == "tee":
         return _tee_boxes(e, cfg)

@@ -14,11 +14,11 @@ from collections import deque
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
-from typing import Any, Iterable, Literal
+from typing import Annotated, Any, Iterable, Literal
 
 import networkx as nx
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError
 from scipy.spatial import cKDTree
 
 from piratenav.errors import InputError
@@ -71,7 +71,7 @@ class ElementModel(_Strict):
 
 class NetworkModel(_Strict):
     format: Literal["piratenav.network"]
-    version: Literal[1]
+    version: Annotated[int, Strict()] = Field(ge=1, le=1)
     nominal_diameter: float = Field(gt=0.0)
     elements: list[ElementModel] = Field(min_length=1)
     connections: list[tuple[tuple[int, int], tuple[int, int]]]
@@ -379,6 +379,9 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, target)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -391,6 +394,11 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
 
 def _close(a: np.ndarray, b: np.ndarray, tol: float = POSITION_TOLERANCE) -> bool:
     return bool(np.linalg.norm(a - b) <= tol)
+
+
+def _same(a: float, b: float) -> bool:
+    """Diameters agree to a micrometre (hand-typed 0.12 against a computed 0.12000000000000001)."""
+    return abs(a - b) <= POSITION_TOLERANCE
 
 
 def _check_element(e: Element) -> None:
@@ -411,9 +419,9 @@ def _check_element(e: Element) -> None:
         if length <= POSITION_TOLERANCE or not _close(gap / length, d[1], 1e-6):
             raise InputError(f"{where}.ports[1].position",
                              "must lie ahead of port 0 along port 1's direction")
-    if e.kind == "straight" and dia[0] != dia[1]:
+    if e.kind == "straight" and not _same(dia[0], dia[1]):
         raise InputError(f"{where}.ports[1].diameter", "a straight keeps its diameter (use a reducer)")
-    if e.kind == "reducer" and dia[0] == dia[1]:
+    if e.kind == "reducer" and _same(dia[0], dia[1]):
         raise InputError(f"{where}.ports[1].diameter", "a reducer changes the diameter")
     if e.kind == "corner":
         if abs(float(np.dot(d[0], d[1]))) > ANGLE_TOLERANCE:
@@ -422,12 +430,12 @@ def _check_element(e: Element) -> None:
         if not _close(p[1], p[0] + radius * (-d[0] + d[1])):
             raise InputError(f"{where}.ports[1].position",
                              "must be port 0 + r·(−dir0 + dir1) for the bend radius r")
-        if dia[0] != dia[1]:
+        if not _same(dia[0], dia[1]):
             raise InputError(f"{where}.ports[1].diameter", "a corner keeps its diameter")
         if not e.sharp and radius <= dia[0] / 2.0:
             raise InputError(f"{where}.ports", f"bend radius {radius:.4g} m must exceed half the diameter")
     if e.kind == "tee":
-        if len(set(dia)) != 1:
+        if not (_same(dia[0], dia[1]) and _same(dia[0], dia[2])):
             raise InputError(f"{where}.ports[2].diameter", "a tee's three ports share one diameter")
         centre = (p[0] + p[1]) / 2.0
         arm = p[2] - centre
@@ -440,35 +448,58 @@ def _check_element(e: Element) -> None:
             raise InputError(f"{where}.ports[1].position", "the run must be longer than the diameter")
 
 
+def clash(points_a: np.ndarray, radius_a: float, points_b: np.ndarray, radius_b: float,
+          joints: np.ndarray | None = None) -> bool:
+    """True when two centreline samplings come closer than the sum of the outer radii.
+
+    Sample pairs that both lie near a ``joint`` (a port of an element the two share as a
+    neighbour) are ignored: elements joined through a short reducer or a tight corner meet there
+    by construction.
+    """
+    limit = radius_a + radius_b - CLEARANCE_SPACING / 2.0
+    close = np.linalg.norm(points_a[:, None, :] - points_b[None, :, :], axis=2) < limit
+    if not close.any():
+        return False
+    if joints is not None and len(joints):
+        near_a = (np.linalg.norm(points_a[:, None, :] - joints[None], axis=2) < limit).any(axis=1)
+        near_b = (np.linalg.norm(points_b[:, None, :] - joints[None], axis=2) < limit).any(axis=1)
+        close &= ~(near_a[:, None] & near_b[None, :])
+    return bool(close.any())
+
+
+def element_samples(element: Element, wall: float = WALL_THICKNESS) -> tuple[np.ndarray, float]:
+    """Centreline samples and outer radius used by the intersection check."""
+    points = np.vstack([c.points for c in element.centreline(CLEARANCE_SPACING)])
+    return points, element.max_diameter / 2.0 + wall
+
+
 def find_intersections(elements: tuple[Element, ...], connections: Iterable[Connection],
                        wall: float = WALL_THICKNESS) -> list[tuple[int, int]]:
-    """Pairs of elements whose pipe walls overlap (adjacent elements are exempt where they meet).
+    """Pairs of elements whose pipe walls overlap.
 
-    Two elements are apart when their centrelines keep a distance of at least the sum of their
-    outer radii; neighbours sharing a port, and the neighbours of a shared corner or tee, touch
-    only at their joint and are checked away from it.
+    Two elements are apart when their centrelines keep at least the sum of their outer radii
+    between them (see :func:`clash`); elements sharing a port are exempt.
     """
     adjacent: dict[int, set[int]] = {e.index: set() for e in elements}
     for (i, _), (j, _) in connections:
         adjacent[i].add(j)
         adjacent[j].add(i)
-    samples = [np.vstack([c.points for c in e.centreline(CLEARANCE_SPACING)]) for e in elements]
-    radii = [e.max_diameter / 2.0 + wall for e in elements]
-    pts = np.vstack(samples)
-    owner = np.concatenate([np.full(len(s), k) for k, s in enumerate(samples)])
+    samples = [element_samples(e, wall) for e in elements]
+    pts = np.vstack([s for s, _ in samples])
+    owner = np.concatenate([np.full(len(s), k) for k, (s, _) in enumerate(samples)])
     tree = cKDTree(pts)
-    reach = 2 * max(radii) + CLEARANCE_SPACING
-    hits: set[tuple[int, int]] = set()
-    for k, s in enumerate(samples):
-        near = tree.query_ball_point(s, reach)
-        for row, idxs in zip(s, near):
-            for m in idxs:
-                j = int(owner[m])
-                if j <= k or j in adjacent[k]:
-                    continue
-                if np.linalg.norm(pts[m] - row) < radii[k] + radii[j] - CLEARANCE_SPACING / 2.0:
-                    hits.add((k, j))
-    return sorted(hits)
+    reach = 2 * max(r for _, r in samples)
+    hits = []
+    for k, (s, r) in enumerate(samples):
+        near = {int(owner[m]) for idxs in tree.query_ball_point(s, reach) for m in idxs}
+        for j in sorted(near):
+            if j <= k or j in adjacent[k]:
+                continue
+            common = adjacent[k] & adjacent[j]
+            joints = np.array([p.pos for c in common for p in elements[c].ports]).reshape(-1, 3)
+            if clash(s, r, samples[j][0], samples[j][1], joints):
+                hits.append((k, j))
+    return hits
 
 
 def validate_network(net: PipeNetwork) -> None:
@@ -494,7 +525,7 @@ def validate_network(net: PipeNetwork) -> None:
             raise InputError(f"connections[{c}]", f"ports {list(a)} and {list(b)} do not coincide")
         if float(np.dot(pa.dir, pb.dir)) > -1.0 + ANGLE_TOLERANCE:
             raise InputError(f"connections[{c}]", f"ports {list(a)} and {list(b)} do not face each other")
-        if pa.diameter != pb.diameter:
+        if not _same(pa.diameter, pb.diameter):
             raise InputError(f"connections[{c}]",
                              f"ports {list(a)} and {list(b)} differ in diameter ({pa.diameter} vs {pb.diameter})")
     i, p = net.start

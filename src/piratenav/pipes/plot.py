@@ -308,9 +308,11 @@ def plot_graph(network: PipeNetwork, path: str | os.PathLike[str], *,
 
     every = np.vstack(pipes)
     lo, hi = every.min(axis=0), every.max(axis=0)
-    pad = 0.06 * float(max(np.max(hi - lo), 0.2))
-    ax.set_xlim(lo[0] - pad, hi[0] + pad)
-    ax.set_ylim(lo[1] - pad, hi[1] + pad)
+    big = float(max(np.max(hi - lo), 0.2))
+    half = np.maximum(hi - lo, 0.4 * big) / 2.0 + 0.06 * big
+    mid = (lo + hi) / 2.0
+    ax.set_xlim(mid[0] - half[0], mid[0] + half[0])
+    ax.set_ylim(mid[1] - half[1], mid[1] + half[1])
     ax.set_aspect("equal", adjustable="box")
     ax.set_xlabel(f"{names[proj.a]} [m]")
     ax.set_ylabel(f"{names[proj.b]} [m]")

@@ -1,0 +1,53 @@
+"""Generation and collision-piece timings for 10- and 50-segment networks (prints JSON).
+
+    .venv/bin/python benchmarks/bench_network.py [--repeats N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import time
+
+import numpy as np
+
+from piratenav.pipes.config import NetworkConfig
+from piratenav.pipes.generate import generate
+from piratenav.pipes.geometry import GeometryConfig, network_piece_arrays
+
+
+def _median_ms(fn, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return 1000.0 * float(np.median(times))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--repeats", type=int, default=20)
+    args = parser.parse_args()
+    out: dict[str, object] = {"machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
+                              "repeats": args.repeats}
+    geometry = GeometryConfig()
+    for segments in (10, 50):
+        cfg = NetworkConfig(segments=segments)
+        seeds = iter(range(10**6))
+        out[f"generate_{segments}_ms"] = round(
+            _median_ms(lambda: generate(cfg, np.random.default_rng(next(seeds))), args.repeats), 3)
+        net = generate(cfg, np.random.default_rng(0))
+        out[f"elements_{segments}"] = len(net.elements)
+        out[f"pieces_{segments}"] = int(len(network_piece_arrays(net, geometry)[0]))
+        out[f"pieces_{segments}_ms"] = round(
+            _median_ms(lambda: network_piece_arrays(net, geometry), args.repeats), 3)
+        closed = NetworkConfig(segments=segments, closed=True)
+        out[f"generate_closed_ms"] = round(
+            _median_ms(lambda: generate(closed, np.random.default_rng(next(seeds))), args.repeats), 3)
+    print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()
