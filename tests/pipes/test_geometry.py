@@ -302,9 +302,9 @@ def test_mitred_corner_boxes(frame, d, leg_factor) -> None:
     assert np.abs(rad_in - r).max() < 1e-3 and np.abs(rad_out - r).max() < 1e-3
     pts, nrm = mitre_wall(start, t_in, t_out, leg, r, 250)
     assert_covered(pts, nrm, b)
-    # the mitre's inner corner is covered up to a little overlap: nothing juts more than
-    # 0.15 r (a few mm) into the bore, and the bore's core is clear
-    core, _ = mitre_wall(start, t_in, t_out, leg, 0.85 * r, 250)
+    # the mitre's inner corner is closed with a little overlap: nothing juts more than 0.05 r
+    # (3 mm at most) into the bore
+    core, _ = mitre_wall(start, t_in, t_out, leg, 0.95 * r, 400)
     assert_bore_clear(core, b, "mitre bore")
     vertex = start + leg * t_in
     u = np.linspace(0, leg, 21)[:, None]

@@ -277,3 +277,26 @@ def test_generated_networks_pass() -> None:
     for seed, kw in enumerate([{}, {"sharp_corners": True}, {"closed": True}, {"p_tee": 1.0}]):
         net = gen.generate(config.NetworkConfig(segments=6, **kw), np.random.default_rng(seed))
         assert iv.validate(json.loads(net.to_json())) == [], kw
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    kw=st.fixed_dictionaries({
+        "segments": st.integers(0, 10),
+        "closed": st.booleans(),
+        "sharp_corners": st.booleans(),
+        "start": st.sampled_from(["horizontal", "up", "down", "random"]),
+        "p_tee": st.floats(0, 1),
+        "p_transversal": st.floats(0, 1),
+        "p_reducer": st.floats(0, 1),
+        "loops": st.sampled_from([1, 2, "random"]),
+    }),
+)
+def test_the_independent_validator_accepts_every_generated_network(seed: int, kw: dict) -> None:
+    """The issue's bar: a validator written by someone else, fed our JSON for many seeds."""
+    from piratenav.pipes.config import NetworkConfig
+    from piratenav.pipes.generate import generate
+
+    net = generate(NetworkConfig(**kw), np.random.default_rng(seed))
+    assert iv.validate(json.loads(net.to_json())) == []

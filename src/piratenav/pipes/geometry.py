@@ -50,7 +50,7 @@ _DROP_VOTES = 5
 #: bends are sliced finer than ``slice_length`` where needed.
 _MAX_SAGITTA = 5e-4
 #: Narrow boxes closing each column of a mitre leg on the inside of the bend.
-_MITRE_SPLIT = 4
+_MITRE_SPLIT = 1
 #: Shortest box a mitre leg may end with (metres), for legs shorter than the pipe's radius.
 _MIN_LEG = 1e-3
 
