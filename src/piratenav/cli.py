@@ -163,6 +163,35 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from piratenav.sim.bench import run_benchmark
+
+    figures = run_benchmark(segments=args.segments, seed=args.seed)
+    if args.json:
+        print(json.dumps(figures))
+    else:
+        for key, value in figures.items():
+            print(f"{key:>32}: {value}")
+    return 0
+
+
+def _cmd_view(args: argparse.Namespace) -> int:
+    import os
+
+    if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
+        raise InputError("display", "no display found (DISPLAY is unset): the interactive viewer "
+                                    "needs one; record a video instead (piratenav scripted --video OUT.mp4)")
+    import mujoco.viewer
+
+    from piratenav.pipes.network import PipeNetwork
+    from piratenav.sim.world import build_world
+
+    net = PipeNetwork.load(args.network) if args.network else network_from_args(args)
+    world = build_world(net)
+    mujoco.viewer.launch(world.model, world.data)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="piratenav", description=__doc__)
     from piratenav import __version__
@@ -199,6 +228,17 @@ def build_parser() -> argparse.ArgumentParser:
     show.add_argument("--graph-png", type=Path, help="also draw its graph (fig. 5.3)")
     show.add_argument("--stl", type=Path, help="also export STL")
     show.set_defaults(func=_cmd_show)
+
+    bench = sub.add_parser("bench", help="simulator speed figures on this machine (one core)")
+    bench.add_argument("--json", action="store_true", help="print one JSON object")
+    bench.add_argument("--segments", type=int, default=10, help="segments of the network (10)")
+    bench.add_argument("--seed", type=int, default=0)
+    bench.set_defaults(func=_cmd_bench)
+
+    view = sub.add_parser("view", help="open MuJoCo's interactive viewer (needs a display)")
+    view.add_argument("--network", type=Path, help="network JSON (default: generate from the flags)")
+    add_network_options(view)
+    view.set_defaults(func=_cmd_view)
     return parser
 
 

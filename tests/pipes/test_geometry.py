@@ -35,7 +35,9 @@ W = WALL_THICKNESS
 CFG = GeometryConfig()
 AXES = [np.array(v, dtype=float) for v in
         [(1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1)]]
-FAST = settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+#: More examples for a stress run: GEOMETRY_EXAMPLES=200 pytest tests/pipes/test_geometry.py
+EXAMPLES = int(os.environ.get("GEOMETRY_EXAMPLES", "12"))
+FAST = settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
 # ---- strategies --------------------------------------------------------------------------
@@ -114,23 +116,26 @@ def circle(t: np.ndarray, theta: np.ndarray) -> np.ndarray:
     return np.cos(theta)[:, None] * a + np.sin(theta)[:, None] * b
 
 
-def radial(points: np.ndarray, origin: np.ndarray, axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def radial(points: np.ndarray, origin: np.ndarray,
+           axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(axial coordinate, distance from the axis line)."""
     rel = points - origin
     s = rel @ axis
     return s, np.linalg.norm(rel - s[:, None] * axis, axis=1)
 
 
-RNG = np.random.default_rng(7)
-
-
-def assert_covered(points: np.ndarray, normals: np.ndarray, b: tuple[np.ndarray, ...]) -> None:
-    """Points on the inner wall are on a box (within 1 mm); 2 mm into the wall, inside one."""
+def assert_covered(points: np.ndarray, normals: np.ndarray, b: tuple[np.ndarray, ...],
+                   deep: np.ndarray | None = None) -> None:
+    """Points on the inner wall are on a box (within 1 mm); 2 mm into the wall (``deep``,
+    by default the points moved 2 mm along their outward ``normals``), inside one."""
     d = distance_to_boxes(points, *b)
-    assert d.max() <= 1e-3, f"wall point {points[d.argmax()]} is {d.max() * 1000:.2f} mm from any box"
-    deep = points + 0.002 * normals
+    assert d.max() <= 1e-3, (
+        f"wall point {points[d.argmax()]} is {d.max() * 1000:.2f} mm from any box")
+    if deep is None:
+        deep = points + 0.002 * normals
     ins = inside_boxes(deep, *b)
-    assert ins.all(), f"{(~ins).sum()} points 2 mm inside the wall are in no box, e.g. {deep[~ins][0]}"
+    assert ins.all(), (
+        f"{(~ins).sum()} points 2 mm inside the wall are in no box, e.g. {deep[~ins][0]}")
 
 
 def assert_bore_clear(points: np.ndarray, b: tuple[np.ndarray, ...], what: str) -> None:
@@ -149,6 +154,7 @@ def assert_bore_clear(points: np.ndarray, b: tuple[np.ndarray, ...], what: str) 
     ({"junction_slice": 0.05}, "junction_slice"),
     ({"wall_thickness": float("nan")}, "wall_thickness"),
     ({"overlap": -0.1}, "overlap"),
+    ({"slice_length": "0.03"}, "slice_length"),
 ])
 def test_config_rejects_bad_values(kw: dict, field: str) -> None:
     with pytest.raises(InputError) as err:
@@ -168,12 +174,26 @@ def test_pieces_as_objects_match_arrays() -> None:
     assert len(pieces) == 7 * 24
 
 
+def test_boxes_translate_with_the_element() -> None:
+    """Element shapes are cached relative to port 0; a moved element's boxes move with it."""
+    a = make_tee(0, np.zeros(3), AXES[2], AXES[0], 0.12, 0.1, "transversal")
+    shift = np.array([1.25, -0.5, 3.0])
+    b = make_tee(1, shift, AXES[2], AXES[0], 0.12, 0.1, "transversal")
+    pa, qa, ha, _ = element_piece_arrays(a)
+    pb, qb, hb, ids = element_piece_arrays(b)
+    assert np.allclose(pb, pa + shift, atol=1e-9) and np.array_equal(qa, qb)
+    assert np.array_equal(ha, hb) and np.all(ids == 1)
+    ha[:] = 0.0  # callers get their own arrays, not the cache's
+    assert np.all(element_piece_arrays(a)[2] > 0)
+
+
 # ---- straight ----------------------------------------------------------------------------
 
 
 @FAST
 @given(frames(), diameters, st.floats(0.05, 0.4))
 def test_straight_boxes(frame, d, length) -> None:
+    rng = np.random.default_rng(7)
     start, travel, _ = frame
     e = make_straight(0, start, travel, length, d)
     r = d / 2
@@ -183,12 +203,12 @@ def test_straight_boxes(frame, d, length) -> None:
     assert s.min() > 0 and s.max() < length
     assert np.abs(b[1][:, :, 2] @ travel).max() < 1e-9  # wall normals are radial
     n = 300
-    theta = RNG.uniform(0, 2 * np.pi, n)
+    theta = rng.uniform(0, 2 * np.pi, n)
     nrm = circle(travel, theta)
-    pts = start + RNG.uniform(0, length, n)[:, None] * travel + r * nrm
+    pts = start + rng.uniform(0, length, n)[:, None] * travel + r * nrm
     assert_covered(pts, nrm, b)
-    bore = start + RNG.uniform(0, length, n)[:, None] * travel + (
-        RNG.uniform(0, r - 1e-3, n)[:, None] * nrm)
+    bore = start + rng.uniform(0, length, n)[:, None] * travel + (
+        rng.uniform(0, r - 1e-3, n)[:, None] * nrm)
     assert_bore_clear(bore, b, "bore")
 
 
@@ -209,6 +229,7 @@ def test_coverage_detects_a_missing_box() -> None:
 @FAST
 @given(frames(), diameters, st.booleans(), st.floats(0.05, 0.3))
 def test_reducer_boxes(frame, d, widen, length) -> None:
+    rng = np.random.default_rng(7)
     start, travel, _ = frame
     d1 = d * 1.2 if widen else d / 1.2
     e = make_reducer(0, start, travel, length, d, d1)
@@ -221,12 +242,13 @@ def test_reducer_boxes(frame, d, widen, length) -> None:
     slope = (r1 - r0) / length
     assert np.allclose(np.abs(b[1][:, :, 0] @ travel), 1 / np.sqrt(1 + slope**2), atol=1e-9)
     n = 300
-    theta = RNG.uniform(0, 2 * np.pi, n)
+    theta = rng.uniform(0, 2 * np.pi, n)
     nrm = circle(travel, theta)
-    sw = RNG.uniform(0, length, n)
+    sw = rng.uniform(0, length, n)
     pts = start + sw[:, None] * travel + r_at(sw)[:, None] * nrm
     assert_covered(pts, nrm, b)
-    bore = start + sw[:, None] * travel + (r_at(sw) - 1.5e-3)[:, None] * RNG.uniform(0, 1, n)[:, None] * nrm
+    depth = (r_at(sw) - 1.5e-3) * rng.uniform(0, 1, n)
+    bore = start + sw[:, None] * travel + depth[:, None] * nrm
     assert_bore_clear(bore, b, "bore")
 
 
@@ -236,6 +258,7 @@ def test_reducer_boxes(frame, d, widen, length) -> None:
 @FAST
 @given(frames(), diameters, st.floats(0.55, 2.5))
 def test_smooth_corner_boxes(frame, d, radius_factor) -> None:
+    rng = np.random.default_rng(7)
     start, t_in, t_out = frame
     big_r = radius_factor * d
     e = make_corner(0, start, t_in, t_out, big_r, d, sharp=False)
@@ -248,7 +271,8 @@ def test_smooth_corner_boxes(frame, d, radius_factor) -> None:
         rel = points - centre
         h = rel @ axis
         plane = rel - h[:, None] * axis
-        return np.hypot(np.linalg.norm(plane, axis=1) - big_r, h), np.arctan2(plane @ t_in, -(plane @ t_out))
+        return (np.hypot(np.linalg.norm(plane, axis=1) - big_r, h),
+                np.arctan2(plane @ t_in, -(plane @ t_out)))
 
     dist, phi = torus(inner_faces(*b))
     assert np.abs(dist - r).max() < 1e-3
@@ -257,29 +281,29 @@ def test_smooth_corner_boxes(frame, d, radius_factor) -> None:
     n_rings = len(b[0]) // CFG.boxes_per_ring
     assert big_r * np.pi / 2 / n_rings <= CFG.slice_length + 1e-9
     n = 400
-    phi = RNG.uniform(0, np.pi / 2, n)[:, None]
-    theta = RNG.uniform(0, 2 * np.pi, n)[:, None]
+    phi = rng.uniform(0, np.pi / 2, n)[:, None]
+    theta = rng.uniform(0, 2 * np.pi, n)[:, None]
     e_out = -np.cos(phi) * t_out + np.sin(phi) * t_in
     nrm = np.cos(theta) * e_out + np.sin(theta) * axis
     pts = centre + big_r * e_out + r * nrm
     assert_covered(pts, nrm, b)
-    bore = centre + big_r * e_out + RNG.uniform(0, r - 1.5e-3, (n, 1)) * nrm
+    bore = centre + big_r * e_out + rng.uniform(0, r - 1.5e-3, (n, 1)) * nrm
     assert_bore_clear(bore, b, "bore")
 
 
-def mitre_wall(start: np.ndarray, t_in: np.ndarray, t_out: np.ndarray, leg: float,
-               rho: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+def mitre_wall(rng: np.random.Generator, start: np.ndarray, t_in: np.ndarray,
+               t_out: np.ndarray, leg: float, rho: float, n: int) -> tuple[np.ndarray, np.ndarray]:
     """Points at distance ``rho`` from a mitred corner's axes, each up to the mitre plane."""
     vertex = start + leg * t_in
     end = vertex + leg * t_out
     side = np.cross(t_in, t_out)
     pts, nrm = [], []
     for port, heading, turn in ((start, t_in, t_out), (end, -t_out, -t_in)):
-        theta = RNG.uniform(0, 2 * np.pi, n)[:, None]
+        theta = rng.uniform(0, 2 * np.pi, n)[:, None]
         u = np.cos(theta) * turn + np.sin(theta) * side
         reach = leg - rho * np.cos(theta)[:, 0]  # the mitre plane at this lateral offset
         ok = reach > 0
-        x = RNG.uniform(0, 1, n) * reach
+        x = rng.uniform(0, 1, n) * reach
         pts.append((port + x[:, None] * heading + rho * u)[ok])
         nrm.append(u[ok])
     return np.vstack(pts), np.vstack(nrm)
@@ -288,6 +312,7 @@ def mitre_wall(start: np.ndarray, t_in: np.ndarray, t_out: np.ndarray, leg: floa
 @FAST
 @given(frames(), diameters, st.floats(0.55, 2.5))
 def test_mitred_corner_boxes(frame, d, leg_factor) -> None:
+    rng = np.random.default_rng(7)
     start, t_in, t_out = frame
     leg = leg_factor * d
     e = make_corner(0, start, t_in, t_out, leg, d, sharp=True)
@@ -300,11 +325,13 @@ def test_mitred_corner_boxes(frame, d, leg_factor) -> None:
     _, rad_in = radial(faces[along_in], start, t_in)
     _, rad_out = radial(faces[along_out], e.ports[1].pos, t_out)
     assert np.abs(rad_in - r).max() < 1e-3 and np.abs(rad_out - r).max() < 1e-3
-    pts, nrm = mitre_wall(start, t_in, t_out, leg, r, 250)
-    assert_covered(pts, nrm, b)
+    pts, nrm = mitre_wall(rng, start, t_in, t_out, leg, r, 250)
+    # 2 mm into the wall, each leg only up to the mitre (beyond it is the other leg's bore)
+    deep, _ = mitre_wall(rng, start, t_in, t_out, leg, r + 0.002, 250)
+    assert_covered(pts, nrm, b, deep)
     # the mitre's inner corner is closed with a little overlap: nothing juts more than 0.05 r
     # (3 mm at most) into the bore
-    core, _ = mitre_wall(start, t_in, t_out, leg, 0.95 * r, 400)
+    core, _ = mitre_wall(rng, start, t_in, t_out, leg, 0.95 * r, 400)
     assert_bore_clear(core, b, "mitre bore")
     vertex = start + leg * t_in
     u = np.linspace(0, leg, 21)[:, None]
@@ -324,6 +351,7 @@ def tee_element(frame, d: float, arm_factor: float, transversal: bool) -> Elemen
 @FAST
 @given(frames(), diameters, st.floats(0.6, 2.0), st.booleans())
 def test_tee_boxes(frame, d, arm_factor, transversal) -> None:
+    rng = np.random.default_rng(7)
     e = tee_element(frame, d, arm_factor, transversal)
     p0, p1, p2 = (p.pos for p in e.ports)
     r = d / 2
@@ -348,14 +376,13 @@ def test_tee_boxes(frame, d, arm_factor, transversal) -> None:
     # coverage away from the openings (the 5-of-9 rule leaves steps of up to about a box)
     margin = 0.012
     n = 600
-    theta = RNG.uniform(0, 2 * np.pi, n)
+    theta = rng.uniform(0, 2 * np.pi, n)
     nrm = circle(t_run, theta)
-    pts = p0 + RNG.uniform(0, 2 * arm, n)[:, None] * t_run + r * nrm
+    pts = p0 + rng.uniform(0, 2 * arm, n)[:, None] * t_run + r * nrm
     _, to_branch = radial(pts, centre, t_br)
     away = (to_branch > r + margin) | ((pts - centre) @ t_br < -margin)
-    pts_b = []
     nrm_b = circle(t_br, theta)
-    hh = r * np.abs(nrm_b @ t_run) + margin + RNG.uniform(0, 1, n) * (arm - r - margin)
+    hh = r * np.abs(nrm_b @ t_run) + margin + rng.uniform(0, 1, n) * (arm - r - margin)
     pts_b = centre + hh[:, None] * t_br + r * nrm_b
     ok_b = hh < arm
     assert_covered(np.vstack([pts[away], pts_b[ok_b]]), np.vstack([nrm[away], nrm_b[ok_b]]), b)
@@ -364,8 +391,8 @@ def test_tee_boxes(frame, d, arm_factor, transversal) -> None:
     # wide core of its bore, are clear
     axis_pts = centre + np.linspace(-r + 2e-3, arm, 200)[:, None] * t_br
     assert_bore_clear(axis_pts, b, "branch axis")
-    core = centre + RNG.uniform(0, arm, (n, 1)) * t_br + (
-        RNG.uniform(0, 0.6 * r, (n, 1)) * circle(t_br, theta))
+    core = centre + rng.uniform(0, arm, (n, 1)) * t_br + (
+        rng.uniform(0, 0.6 * r, (n, 1)) * circle(t_br, theta))
     assert_bore_clear(core, b, "branch core")
     # and the run's bore is clear along its axis
     run_axis = p0 + np.linspace(0, 2 * arm, 200)[:, None] * t_run
@@ -378,10 +405,17 @@ def test_tee_drop_rule_leaves_run_wall_opposite_branch() -> None:
     b = boxes(e)
     r = 0.05
     centre = np.array([0.15, 0, 0])
-    below = centre + np.array([[dx, dy, -r] for dx in (-0.02, 0, 0.02) for dy in (-0.02, 0, 0.02)])
-    assert distance_to_boxes(below, *b).max() <= 1e-3
-    above = centre + np.array([[dx, dy, r + 0.001] for dx in (-0.02, 0, 0.02) for dy in (-0.02, 0, 0.02)])
-    assert_bore_clear(above, b, "opening")
+    # wall points (x along the run, angle phi from straight down/up) around the junction
+    grid = np.meshgrid(np.linspace(-0.03, 0.03, 7), np.linspace(-0.4, 0.4, 7))
+    x, phi = (g.ravel() for g in grid)
+
+    def wall(rho: float, up: bool) -> np.ndarray:
+        z = rho * np.cos(phi) * (1 if up else -1)
+        return centre + np.stack([x, rho * np.sin(phi), z], axis=1)
+
+    assert distance_to_boxes(wall(r, up=False), *b).max() <= 1e-3
+    assert inside_boxes(wall(r + 0.002, up=False), *b).all()
+    assert_bore_clear(wall(r + 0.002, up=True), b, "opening")
 
 
 # ---- meshes ------------------------------------------------------------------------------
@@ -451,8 +485,9 @@ def test_tee_mesh(frame, d, transversal) -> None:
     assert not contains(m, axis_pts).any()
     # ... but the walls are solid, the run's wall opposite the branch included
     side = np.cross(t_run, t_br)
-    wall_pts = np.array([centre - (r + W / 2) * t_br, centre + 0.5 * arm * t_br + (r + W / 2) * side,
-                         centre + 0.8 * arm * t_run + (r + W / 2) * t_br])
+    mid = r + W / 2
+    wall_pts = np.array([centre - mid * t_br, centre + 0.5 * arm * t_br + mid * side,
+                         centre + 0.8 * arm * t_run + mid * t_br])
     assert contains(m, wall_pts).all()
 
 
@@ -479,7 +514,8 @@ def small_network() -> PipeNetwork:
     add(make_straight(5, els[3].ports[2].pos, Y, 0.2, d), (3, 2))
     add(make_corner(6, els[5].ports[1].pos, Y, -X, 0.15, d, sharp=True), (5, 1))
     add(make_reducer(7, els[6].ports[1].pos, -X, 0.1, d, 1.2 * d), (6, 1))
-    net = PipeNetwork(nominal_diameter=d, elements=tuple(els), connections=tuple(conns), start=(0, 0))
+    net = PipeNetwork(nominal_diameter=d, elements=tuple(els), connections=tuple(conns),
+                      start=(0, 0))
     validate_network(net)
     return net
 
@@ -487,7 +523,8 @@ def small_network() -> PipeNetwork:
 def test_network_pieces() -> None:
     net = small_network()
     pos, quat, half, ids = network_piece_arrays(net)
-    assert pos.shape == (len(ids), 3) and quat.shape == (len(ids), 4) and half.shape == (len(ids), 3)
+    n = len(ids)
+    assert pos.shape == (n, 3) and quat.shape == (n, 4) and half.shape == (n, 3)
     assert set(ids.tolist()) == set(range(len(net.elements)))
     for e in net.elements:
         p, q, h, _ = element_piece_arrays(e)

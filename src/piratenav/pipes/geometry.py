@@ -18,19 +18,21 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 import trimesh
 
 from piratenav.errors import InputError
-from piratenav.pipes.elements import Element, reference_perpendicular
+from piratenav.pipes.elements import Element, Port, reference_perpendicular, vec
 from piratenav.pipes.network import WALL_THICKNESS, PipeNetwork, atomic_write_bytes
 
 __all__ = [
     "BoxPiece",
     "GeometryConfig",
     "PieceArrays",
+    "clear_piece_cache",
     "collision_pieces",
     "element_piece_arrays",
     "network_collision_pieces",
@@ -50,7 +52,7 @@ _DROP_VOTES = 5
 #: bends are sliced finer than ``slice_length`` where needed.
 _MAX_SAGITTA = 5e-4
 #: Narrow boxes closing each column of a mitre leg on the inside of the bend.
-_MITRE_SPLIT = 1
+_MITRE_SPLIT = 4
 #: Shortest box a mitre leg may end with (metres), for legs shorter than the pipe's radius.
 _MIN_LEG = 1e-3
 
@@ -84,18 +86,21 @@ class GeometryConfig:
     overlap: float = 0.15
 
     def __post_init__(self) -> None:
-        if isinstance(self.boxes_per_ring, bool) or not isinstance(self.boxes_per_ring, (int, np.integer)):
+        n = self.boxes_per_ring
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)):
             raise InputError("boxes_per_ring", "must be an integer")
-        if not 8 <= self.boxes_per_ring <= 512:
-            raise InputError("boxes_per_ring", f"must be between 8 and 512, got {self.boxes_per_ring}")
-        for name in ("slice_length", "junction_slice", "wall_thickness"):
+        if not 8 <= n <= 512:
+            raise InputError("boxes_per_ring", f"must be between 8 and 512, got {n}")
+        for name in ("slice_length", "junction_slice", "wall_thickness", "overlap"):
             value = getattr(self, name)
-            if not np.isfinite(value) or not 0.0 < value <= 1.0:
-                raise InputError(name, f"must be a length in (0, 1] m, got {value}")
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
+                raise InputError(name, f"must be a number, got {value!r}")
+            low_ok = value >= 0.0 if name == "overlap" else value > 0.0
+            if not (np.isfinite(value) and low_ok and value <= 1.0):
+                what = "a fraction in [0, 1]" if name == "overlap" else "a length in (0, 1] m"
+                raise InputError(name, f"must be {what}, got {value}")
         if self.junction_slice > self.slice_length:
             raise InputError("junction_slice", "must not exceed slice_length")
-        if not np.isfinite(self.overlap) or not 0.0 <= self.overlap <= 1.0:
-            raise InputError("overlap", f"must be a fraction in [0, 1], got {self.overlap}")
 
 
 _DEFAULT = GeometryConfig()
@@ -115,34 +120,25 @@ def _perp_frame(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _mat_to_quat(m: np.ndarray) -> np.ndarray:
-    """Rotation matrices (..., 3, 3) (columns = local axes in world) -> quats (..., 4) w,x,y,z."""
+    """Rotation matrices (..., 3, 3) (columns = local axes in world) -> quats (..., 4) w,x,y,z.
+
+    Each row of the symmetric matrix K below is 4·q_i·q; the row with the largest diagonal
+    (the best conditioned, Shepperd's choice) is normalised.
+    """
     shape = m.shape[:-2]
     m = m.reshape(-1, 3, 3)
-    m00, m11, m22 = m[:, 0, 0], m[:, 1, 1], m[:, 2, 2]
-    # Shepperd's method: pick the best conditioned of four formulas per matrix
-    cand = np.stack([m00 + m11 + m22, m00, m11, m22], axis=1)
-    pick = np.argmax(cand, axis=1)
-    q = np.empty((len(m), 4))
-    w = pick == 0
-    if w.any():
-        s = np.sqrt(1.0 + cand[w, 0]) * 2.0
-        q[w] = np.stack([0.25 * s, (m[w, 2, 1] - m[w, 1, 2]) / s, (m[w, 0, 2] - m[w, 2, 0]) / s,
-                         (m[w, 1, 0] - m[w, 0, 1]) / s], axis=1)
-    x = pick == 1
-    if x.any():
-        s = np.sqrt(1.0 + m00[x] - m11[x] - m22[x]) * 2.0
-        q[x] = np.stack([(m[x, 2, 1] - m[x, 1, 2]) / s, 0.25 * s, (m[x, 0, 1] + m[x, 1, 0]) / s,
-                         (m[x, 0, 2] + m[x, 2, 0]) / s], axis=1)
-    y = pick == 2
-    if y.any():
-        s = np.sqrt(1.0 + m11[y] - m00[y] - m22[y]) * 2.0
-        q[y] = np.stack([(m[y, 0, 2] - m[y, 2, 0]) / s, (m[y, 0, 1] + m[y, 1, 0]) / s, 0.25 * s,
-                         (m[y, 1, 2] + m[y, 2, 1]) / s], axis=1)
-    z = pick == 3
-    if z.any():
-        s = np.sqrt(1.0 + m22[z] - m00[z] - m11[z]) * 2.0
-        q[z] = np.stack([(m[z, 1, 0] - m[z, 0, 1]) / s, (m[z, 0, 2] + m[z, 2, 0]) / s,
-                         (m[z, 1, 2] + m[z, 2, 1]) / s, 0.25 * s], axis=1)
+    m00, m01, m02 = m[:, 0, 0], m[:, 0, 1], m[:, 0, 2]
+    m10, m11, m12 = m[:, 1, 0], m[:, 1, 1], m[:, 1, 2]
+    m20, m21, m22 = m[:, 2, 0], m[:, 2, 1], m[:, 2, 2]
+    k = np.stack([
+        1.0 + m00 + m11 + m22, m21 - m12, m02 - m20, m10 - m01,
+        m21 - m12, 1.0 + m00 - m11 - m22, m01 + m10, m02 + m20,
+        m02 - m20, m01 + m10, 1.0 - m00 + m11 - m22, m12 + m21,
+        m10 - m01, m02 + m20, m12 + m21, 1.0 - m00 - m11 + m22,
+    ], axis=1).reshape(-1, 4, 4)
+    pick = np.argmax(k[:, [0, 1, 2, 3], [0, 1, 2, 3]], axis=1)
+    q = k[np.arange(len(k)), pick]
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
     q *= np.where(q[:, :1] < 0.0, -1.0, 1.0)  # w >= 0, a canonical sign
     return q.reshape(*shape, 4)
 
@@ -325,20 +321,24 @@ def _mitre_leg(port: np.ndarray, heading: np.ndarray, turn: np.ndarray, leg: flo
             np.concatenate([main[2], half.reshape(-1, 3)]))
 
 
-def _face_samples(pos: np.ndarray, frame: np.ndarray, half: np.ndarray,
-                  overlap: float) -> np.ndarray:
-    """(M, 9, 3) points of a 3×3 grid over each box's nominal inner face (without overlap)."""
-    inner = pos - half[:, 2:3] * frame[:, :, 2]
-    hx = half[:, 0:1] / (1.0 + overlap)
-    hy = half[:, 1:2] / (1.0 + overlap)
-    return (inner[:, None, :]
-            + (_GRID[None, :, 0:1] * hx[:, None, :]) * frame[:, None, :, 0]
-            + (_GRID[None, :, 1:2] * hy[:, None, :]) * frame[:, None, :, 1])
-
-
-def _dist_to_axis(pts: np.ndarray, origin: np.ndarray, axis: np.ndarray) -> np.ndarray:
-    rel = pts - origin
-    return np.linalg.norm(rel - (rel @ axis)[..., None] * axis, axis=-1)
+def _face_votes(pos: np.ndarray, frame: np.ndarray, half: np.ndarray, overlap: float,
+                origin: np.ndarray, axis: np.ndarray, radius: float,
+                one_side: bool) -> np.ndarray:
+    """How many of the 9 points of a 3×3 grid over each box's nominal inner face (its face
+    without the overlap) lie within ``radius`` of the line (``origin``, ``axis``) — and, with
+    ``one_side``, ahead of ``origin`` along ``axis``. Scalar algebra per box, no point arrays."""
+    ex, ey = frame[:, :, 0], frame[:, :, 1]
+    f = pos - half[:, 2:3] * frame[:, :, 2] - origin  # inner face centre, relative
+    u = _GRID[None, :, 0] * (half[:, 0:1] / (1.0 + overlap))  # (M, 9)
+    v = _GRID[None, :, 1] * (half[:, 1:2] / (1.0 + overlap))
+    along = (f @ axis)[:, None] + u * (ex @ axis)[:, None] + v * (ey @ axis)[:, None]
+    sq = (np.einsum("ij,ij->i", f, f)[:, None] + u * u + v * v
+          + 2.0 * u * np.einsum("ij,ij->i", f, ex)[:, None]
+          + 2.0 * v * np.einsum("ij,ij->i", f, ey)[:, None])
+    inside = sq - along * along < radius * radius
+    if one_side:
+        inside &= along > 0.0
+    return inside.sum(axis=1)
 
 
 def _tee_boxes(e: Element, cfg: GeometryConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -356,14 +356,10 @@ def _tee_boxes(e: Element, cfg: GeometryConfig) -> tuple[np.ndarray, np.ndarray,
     br_b = _graded_slices(arm, 0.0, d, cfg.slice_length, cfg.junction_slice)
     run = _line_rings(p0, t_run, run_b, r, r, run_len, cfg).flat()
     br = _line_rings(centre, t_br, br_b, r, r, arm, cfg).flat()
-    # run boxes in the branch's bore: near the branch axis and on the branch's side of the run
-    f = _face_samples(*run, cfg.overlap)
-    inside = (_dist_to_axis(f, centre, t_br) < r) & ((f - centre) @ t_br > 0.0)
-    keep_run = inside.sum(axis=1) < _DROP_VOTES
-    # branch boxes in the run's bore
-    f = _face_samples(*br, cfg.overlap)
-    inside = _dist_to_axis(f, centre, t_run) < r
-    keep_br = inside.sum(axis=1) < _DROP_VOTES
+    # run boxes in the branch's bore (near its axis, on the branch's side of the run), branch
+    # boxes in the run's bore
+    keep_run = _face_votes(*run, cfg.overlap, centre, t_br, r, True) < _DROP_VOTES
+    keep_br = _face_votes(*br, cfg.overlap, centre, t_run, r, False) < 1
     return tuple(np.concatenate([x[keep_run], y[keep_br]])  # type: ignore[return-value]
                  for x, y in zip(run, br))
 
@@ -394,10 +390,35 @@ def _element_boxes(e: Element, cfg: GeometryConfig) -> tuple[np.ndarray, np.ndar
 # ---- public collision API ----------------------------------------------------------------
 
 
+@lru_cache(maxsize=256)
+def _local_pieces(kind: str, sharp: bool, ports: tuple[Port, ...],
+                  cfg: GeometryConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Boxes (positions relative to port 0, quats, half sizes) of an element shape, cached:
+    generated networks repeat a few shapes at many places, and boxes only translate."""
+    element = Element(0, kind, ports, sharp=sharp)  # type: ignore[arg-type]
+    pos, frame, half = _element_boxes(element, cfg)
+    quat = _mat_to_quat(frame)
+    for arr in (pos, quat, half):
+        arr.setflags(write=False)
+    return pos, quat, half
+
+
+def _pieces(e: Element, cfg: GeometryConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    p0 = e.ports[0].pos
+    shape = tuple(Port(vec(p.pos - p0), p.direction, p.diameter) for p in e.ports)
+    pos, quat, half = _local_pieces(e.kind, e.sharp, shape, cfg)
+    return pos + p0, quat, half
+
+
+def clear_piece_cache() -> None:
+    """Forget the cached element shapes (for benchmarks; results do not depend on the cache)."""
+    _local_pieces.cache_clear()
+
+
 def element_piece_arrays(element: Element, config: GeometryConfig = _DEFAULT) -> PieceArrays:
     """One element's boxes as arrays (positions, quats w-x-y-z, half sizes, element ids)."""
-    pos, frame, half = _element_boxes(element, config)
-    return pos, _mat_to_quat(frame), half, np.full(len(pos), element.index, dtype=np.int64)
+    pos, quat, half = _pieces(element, config)
+    return pos, quat.copy(), half.copy(), np.full(len(pos), element.index, dtype=np.int64)
 
 
 def collision_pieces(element: Element, config: GeometryConfig = _DEFAULT) -> list[BoxPiece]:
@@ -409,9 +430,9 @@ def collision_pieces(element: Element, config: GeometryConfig = _DEFAULT) -> lis
 def network_piece_arrays(network: PipeNetwork, config: GeometryConfig = _DEFAULT) -> PieceArrays:
     """All elements' boxes as arrays (positions (N,3), quats (N,4) w-x-y-z, half sizes (N,3),
     element ids (N,)): the fast path for building a MuJoCo model every episode."""
-    parts = [_element_boxes(e, config) for e in network.elements]
+    parts = [_pieces(e, config) for e in network.elements]
     pos = np.concatenate([p[0] for p in parts])
-    quat = _mat_to_quat(np.concatenate([p[1] for p in parts]))
+    quat = np.concatenate([p[1] for p in parts])
     half = np.concatenate([p[2] for p in parts])
     ids = np.concatenate([np.full(len(p[0]), e.index, dtype=np.int64)
                           for p, e in zip(parts, network.elements)])

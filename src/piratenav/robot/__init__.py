@@ -9,6 +9,7 @@ from piratenav.robot.model import (
     clamp_targets,
     fit_half_angle,
     posture_frame,
+    station_offsets,
 )
 
 __all__ = [
@@ -20,4 +21,5 @@ __all__ = [
     "fit_half_angle",
     "names",
     "posture_frame",
+    "station_offsets",
 ]

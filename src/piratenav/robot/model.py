@@ -20,11 +20,11 @@ Seven rigid sections in a chain, back → front, a wheel at every bending statio
 * Thin capsules for the sections and spheres for the wheels (much cheaper contacts than
   cylinders — shared/notes/mujoco-feasibility.md).
 
-The thesis does not say where the roll joint's count comes from; it speaks of seven sections
-with a wheel per joint and of six rotational joints (§2.7, §4.2). This model keeps six actuated
-joints by starting the robot at wheel 0 (no tail section behind it, so no joint there) and
-giving the head its own joint (``bend_5``) so the camera looks along the pipe while the front V
-is clamped.
+The thesis describes seven sections separated by joints that each carry a wheel, plus the roll
+joint in the middle module (§2.7), but gives its policies six rotational joints (§4.2). This
+model has six: the robot ends at wheel 0 (no tail section behind it, so no joint there), and the
+head has its own joint (``bend_5``) so the camera looks along the pipe while the front V is
+clamped. The two middle bodies (sections 2 and 3) are the halves of the middle module.
 """
 
 from __future__ import annotations
@@ -56,8 +56,8 @@ class RobotConfig:
     """
 
     # ---- geometry -------------------------------------------------------------------------
-    #: Wheel-to-wheel length of each V link (w0–w1, w1–w2, w3–w4, w4–w5). Chosen: the feasibility
-    #: note's 0.075–0.085 m in 0.09 m pipes, scaled to 0.1 m pipes.
+    #: Wheel-to-wheel length of each V link (w0–w1, w1–w2, w3–w4, w4–w5). Chosen: the
+    #: feasibility note's 0.075–0.085 m in 0.09 m pipes, scaled to 0.1 m pipes.
     link_length: float = 0.09
     #: Wheel 2 to wheel 3: the middle module, split in half by the roll joint. Chosen: a little
     #: longer than a link so the two V's do not interfere when the roll turns.
@@ -137,8 +137,8 @@ class RobotConfig:
     fit_clearance: float = 0.002
 
     # ---- camera ---------------------------------------------------------------------------
-    #: Vertical field of view (degrees, as MuJoCo wants it). Chosen: sees the next element.
-    camera_fovy: float = 80.0
+    #: Vertical field of view (degrees, as MuJoCo wants it). Chosen: matches sim.camera's 90°.
+    camera_fovy: float = 90.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -177,7 +177,8 @@ def fit_half_angle(config: RobotConfig, diameter: float) -> float:
     pipe of ``diameter`` (wheel centres ``diameter − 2·wheel_radius`` apart across the pipe)."""
     lateral = diameter - 2.0 * config.wheel_radius
     if lateral <= 0.0:
-        raise InputError("diameter", f"{diameter} m is too narrow for wheels of radius {config.wheel_radius} m")
+        raise InputError("diameter", f"{diameter} m is too narrow for wheels of radius "
+                         f"{config.wheel_radius} m")
     ratio = lateral / config.link_length
     if ratio >= 1.0 or 2.0 * math.asin(ratio) > config.bend_range:
         raise InputError("diameter", f"{diameter} m is too wide for the robot to clamp "
@@ -230,6 +231,23 @@ def posture_frame(config: RobotConfig, diameter: float, posture: Literal["fit", 
     d_fit = diameter - config.fit_clearance
     a = fit_half_angle(config, d_fit)
     return np.array([0.0, 0.0, -e]), a, clamp_pose(config, d_fit)
+
+
+
+def station_offsets(config: RobotConfig, pitch: float, joints: dict[str, float]) -> np.ndarray:
+    """Planar forward kinematics of the robot (roll 0) in its root frame's x–z plane: the
+    positions (8, 3) of wheel 0 … wheel 2, the roll joint, wheel 3 … wheel 5 and the front tip,
+    relative to wheel 0, for section 0 pitched ``pitch`` towards +z."""
+    ll, m = config.link_length, config.middle_length
+    lengths = [ll, ll, m / 2, m / 2, ll, ll, config.head_length + config.body_radius]
+    bends = [0.0, joints[N.BEND_1], joints[N.BEND_2], 0.0, joints[N.BEND_3], joints[N.BEND_4],
+             joints[N.BEND_5]]
+    pts = [np.zeros(3)]
+    phi = pitch
+    for length, q in zip(lengths, bends):
+        phi -= q  # a positive bend about +y tilts the next section towards −z
+        pts.append(pts[-1] + length * np.array([math.cos(phi), 0.0, math.sin(phi)]))
+    return np.array(pts)
 
 
 
@@ -292,9 +310,9 @@ def add_robot(spec: mujoco.MjSpec, config: RobotConfig, pos: np.ndarray | list[f
         return w
 
     def bend(body: mujoco.MjsBody, name: str, axis: list[float], limit: float) -> None:
-        body.add_joint(name=name, type=mujoco.mjtJoint.mjJNT_HINGE, axis=axis, range=[-limit, limit],
-                       limited=mujoco.mjtLimited.mjLIMITED_TRUE, damping=c.joint_damping,
-                       armature=c.joint_armature)
+        body.add_joint(name=name, type=mujoco.mjtJoint.mjJNT_HINGE, axis=axis,
+                       range=[-limit, limit], limited=mujoco.mjtLimited.mjLIMITED_TRUE,
+                       damping=c.joint_damping, armature=c.joint_armature)
 
     world = spec.worldbody
     s0 = world.add_body(name=N.SECTIONS[0], pos=list(map(float, pos)), quat=list(map(float, quat)))
@@ -326,7 +344,8 @@ def add_robot(spec: mujoco.MjSpec, config: RobotConfig, pos: np.ndarray | list[f
     head = sections[-1]
     tip = h + r
     head.add_site(name=N.FRONT_TIP, pos=[tip, 0, 0], size=[0.003, 0, 0])
-    head.add_site(name=N.CAMERA_SITE, pos=[tip + 0.001, 0, 0], quat=_camera_quat(), size=[0.003, 0, 0])
+    head.add_site(name=N.CAMERA_SITE, pos=[tip + 0.001, 0, 0], quat=_camera_quat(),
+                  size=[0.003, 0, 0])
     cam = head.add_camera(name=N.CAMERA, pos=[tip + 0.001, 0, 0], quat=_camera_quat(),
                           fovy=c.camera_fovy)
 
@@ -337,8 +356,10 @@ def add_robot(spec: mujoco.MjSpec, config: RobotConfig, pos: np.ndarray | list[f
         group = N.ACTUATOR_GROUPS[joint][0] if joint in N.ACTUATOR_GROUPS else N.GROUP_ALWAYS
         a = spec.add_actuator(name=f"{joint}_servo", target=joint,
                               trntype=mujoco.mjtTrn.mjTRN_JOINT, group=group,
-                              ctrlrange=[-limit, limit], ctrllimited=mujoco.mjtLimited.mjLIMITED_TRUE,
-                              forcerange=[-force, force], forcelimited=mujoco.mjtLimited.mjLIMITED_TRUE)
+                              ctrlrange=[-limit, limit],
+                              ctrllimited=mujoco.mjtLimited.mjLIMITED_TRUE,
+                              forcerange=[-force, force],
+                              forcelimited=mujoco.mjtLimited.mjLIMITED_TRUE)
         a.set_to_position(kp=kp, kv=c.servo_kv)
     for k in range(6):
         a = spec.add_actuator(name=N.WHEEL_MOTORS[k], target=N.WHEELS[k],

@@ -25,7 +25,8 @@ BACK_WHEELS, FRONT_WHEELS = WHEELS[:3], WHEELS[3:]
 
 #: The six actuated rotational joints of §4.2, back → front: five bending hinges (bend_k at
 #: wheel k) and the roll joint splitting the middle module.
-BEND_1, BEND_2, ROLL, BEND_3, BEND_4, BEND_5 = "bend_1", "bend_2", "roll", "bend_3", "bend_4", "bend_5"
+BEND_1, BEND_2, ROLL = "bend_1", "bend_2", "roll"
+BEND_3, BEND_4, BEND_5 = "bend_3", "bend_4", "bend_5"
 JOINTS: tuple[str, ...] = (BEND_1, BEND_2, ROLL, BEND_3, BEND_4, BEND_5)
 BEND_JOINTS: tuple[str, ...] = (BEND_1, BEND_2, BEND_3, BEND_4, BEND_5)
 #: The apex of each V: bending it closes the V and presses the wheels on the walls. BEND_1 is
@@ -63,6 +64,6 @@ REAR_TIP = "rear_tip"
 MIDDLE_SITE = "middle"
 SITES: tuple[str, ...] = (CAMERA_SITE, FRONT_TIP, REAR_TIP, MIDDLE_SITE)
 
-#: Static body holding the pipe's collision boxes (geoms named ``pipe_<i>`` are not created:
-#: unnamed geoms keep building fast; use :attr:`piratenav.sim.world.World.pipe_geoms`).
-PIPE_BODY = "pipe"
+#: The pipe's collision boxes are unnamed geoms of the world body (named geoms would slow the
+#: build); :attr:`piratenav.sim.world.World.pipe_geoms` lists their ids.
+PIPE_BODY = "world"

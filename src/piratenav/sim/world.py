@@ -33,6 +33,7 @@ from piratenav.robot.model import (
     clamp_targets,
     default_disabled_groups,
     posture_frame,
+    station_offsets,
 )
 
 Posture = Literal["fit", "straight"]
@@ -65,22 +66,6 @@ def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
-def station_offsets(config: RobotConfig, pitch: float, joints: dict[str, float]) -> np.ndarray:
-    """Planar forward kinematics of the robot (roll 0) in its root frame's x–z plane: the
-    positions (8, 3) of wheel 0 … wheel 2, the roll joint, wheel 3 … wheel 5 and the front tip,
-    relative to wheel 0, for section 0 pitched ``pitch`` towards +z."""
-    ll, m = config.link_length, config.middle_length
-    lengths = [ll, ll, m / 2, m / 2, ll, ll, config.head_length + config.body_radius]
-    bends = [0.0, joints[N.BEND_1], joints[N.BEND_2], 0.0, joints[N.BEND_3], joints[N.BEND_4],
-             joints[N.BEND_5]]
-    pts = [np.zeros(3)]
-    phi = pitch
-    for length, q in zip(lengths, bends):
-        phi -= q  # a positive bend about +y tilts the next section towards −z
-        pts.append(pts[-1] + length * np.array([math.cos(phi), 0.0, math.sin(phi)]))
-    return np.array(pts)
-
-
 @dataclass(frozen=True)
 class Placement:
     """Where the robot starts: free-joint qpos (7,), the six joint angles, the pipe's diameter
@@ -108,14 +93,14 @@ def place_robot(network: PipeNetwork, config: RobotConfig, start: Start = "start
             raise InputError("start", f"must be 'start' or (element, s, roll), got {start!r}")
         port = network.start_port
         axis = -port.dir
-        element = network.elements[network.start[0]]
         origin = port.pos
         diameter = port.diameter
     else:
         try:
             index, s, roll = int(start[0]), float(start[1]), float(start[2])
         except (TypeError, ValueError, IndexError):
-            raise InputError("start", f"must be 'start' or (element, s, roll), got {start!r}") from None
+            raise InputError("start", f"must be 'start' or (element, s, roll), got {start!r}"
+                             ) from None
         if not 0 <= index < len(network.elements):
             raise InputError("start", f"no element {index}")
         element = network.elements[index]
@@ -136,18 +121,21 @@ def place_robot(network: PipeNetwork, config: RobotConfig, start: Start = "start
         shift = s - stations[3, 0]  # the roll joint at s
     stations[:, 0] += shift
     world_pts = origin + stations @ frame.T
-    quat = _quat_mul(_mat_quat(frame), np.array([math.cos(-pitch / 2), 0.0, math.sin(-pitch / 2), 0.0]))
-    _check_fit(network, world_pts[:7], diameter / 2.0 - config.wheel_radius)
+    pitch_quat = np.array([math.cos(-pitch / 2), 0.0, math.sin(-pitch / 2), 0.0])  # about −y
+    quat = _quat_mul(_mat_quat(frame), pitch_quat)
+    _check_fit(network, world_pts[:7], diameter / 2.0 - config.wheel_radius)  # wheels, roll
     return Placement(np.concatenate([world_pts[0], quat]), joints, float(diameter), axis, up)
 
 
-def _check_fit(network: PipeNetwork, wheel_centres: np.ndarray, reach: float) -> None:
-    for k, p in enumerate(wheel_centres):
+def _check_fit(network: PipeNetwork, stations: np.ndarray, reach: float) -> None:
+    """Every station (wheel centres, roll joint) within ``reach`` of some centreline."""
+    for k, p in enumerate(stations):
         loc = network.locate(p)
         radius = _diameter_at(network, loc.element) / 2.0
         if loc.distance > reach + _FIT_TOLERANCE or loc.distance > radius:
-            raise InputError("start", f"the robot does not fit there: station {k} at {np.round(p, 4).tolist()} "
-                             f"is {loc.distance:.4f} m off the centreline of element {loc.element}")
+            raise InputError("start", f"the robot does not fit there: station {k} at "
+                             f"{np.round(p, 4).tolist()} is {loc.distance:.4f} m off the "
+                             f"centreline of element {loc.element}")
 
 
 def _diameter_at(network: PipeNetwork, index: int) -> float:
@@ -157,7 +145,7 @@ def _diameter_at(network: PipeNetwork, index: int) -> float:
 # ---- the world -----------------------------------------------------------------------------
 
 
-@dataclass
+@dataclass(eq=False)
 class World:
     """A compiled model of one network with the robot, its data, and name → id maps.
 
@@ -220,13 +208,14 @@ class World:
 
     # ---- stepping --------------------------------------------------------------------------
     def step(self, ctrl: np.ndarray | Sequence[float] | None = None, n: int = 1) -> None:
-        """Set ``ctrl`` (14,) if given (clipped by MuJoCo to each ctrlrange), then step ``n`` times."""
+        """Set ``ctrl`` (14,) if given (MuJoCo clips it to each ctrlrange); step ``n`` times."""
         if ctrl is not None:
             self.data.ctrl[:] = ctrl
         mujoco.mj_step(self.model, self.data, nstep=n)
 
     def set_servo_targets(self, targets: dict[str, float] | Sequence[float]) -> None:
-        """Servo targets by joint name, or all six in :data:`~piratenav.robot.names.JOINTS` order."""
+        """Servo targets by joint name, or all six in :data:`~piratenav.robot.names.JOINTS`
+        order."""
         if isinstance(targets, dict):
             for j, v in targets.items():
                 self.data.ctrl[self.actuators[f"{j}_servo"]] = v
@@ -282,7 +271,8 @@ class World:
         mujoco.mj_step(self.model, self.data, nstep=max(0, int(round(settle / dt))))
 
     def clamping_distance(self, half: Literal["back", "front"] = "back") -> float:
-        """§4.2: ‖p0 − p2‖ (back) or ‖p3 − p5‖ (front); the smaller, the tighter the clamp."""
+        """§4.2: ‖p0 − p2‖ (back) or ‖p3 − p5‖ (front); the smaller, the tighter the
+        clamp."""
         p = self.wheel_positions()
         return float(np.linalg.norm(p[0] - p[2]) if half == "back" else np.linalg.norm(p[3] - p[5]))
 
@@ -296,7 +286,15 @@ class World:
         return self.data.xpos[self.wheel_bodies].copy()
 
     def root_position(self) -> np.ndarray:
+        """World position of the root body (section 0's frame, at wheel 0's centre)."""
         return self.data.xpos[self.bodies[N.ROOT_BODY]].copy()
+
+    def camera_pose(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(position, forward, up) of :data:`~piratenav.robot.names.CAMERA` in the world, the
+        inputs of :meth:`piratenav.sim.camera.DepthCamera.render`."""
+        cam = self.cameras[N.CAMERA]
+        mat = self.data.cam_xmat[cam].reshape(3, 3)
+        return self.data.cam_xpos[cam].copy(), -mat[:, 2].copy(), mat[:, 1].copy()
 
     def wheel_contact_forces(self) -> np.ndarray:
         """Total normal force (N) of each wheel's contacts with the pipe (6,)."""
@@ -325,7 +323,8 @@ class World:
             if k is None:
                 continue
             body = self.wheel_bodies[k]
-            z = d.xmat[body].reshape(3, 3)[:, 2]
+            section = self.model.body_parentid[body]  # the wheel itself spins about y
+            z = d.xmat[section].reshape(3, 3)[:, 2]
             out[k] = np.sign(np.dot(c.pos - d.xpos[body], z))
         return out
 
@@ -386,8 +385,9 @@ def build_world(network: PipeNetwork, robot: RobotConfig | None = None, *, start
     spec.stat.extent = 1.0
     # only the robot's geoms (group 0) give bodies their inertia; the pipe is static
     spec.compiler.inertiagrouprange = [0, 0]
-    pipe = spec.worldbody.add_body(name=N.PIPE_BODY)
-    first = _add_pipe_geoms(spec, pipe, pos, quat, half, cfg)
+    # the boxes go on the world body itself: measured ~1.5x faster stepping than one static
+    # child body holding them (MuJoCo's broad phase then skips the 2,000 static boxes)
+    first = _add_pipe_geoms(spec, spec.worldbody, pos, quat, half, cfg)
     add_robot(spec, cfg, placement.root_qpos[:3], placement.root_qpos[3:])
     t2 = time.perf_counter()
     model = spec.compile()
@@ -426,7 +426,7 @@ def build_world(network: PipeNetwork, robot: RobotConfig | None = None, *, start
 def _add_pipe_geoms(spec: mujoco.MjSpec, body: mujoco.MjsBody, pos: np.ndarray, quat: np.ndarray,
                     half: np.ndarray, cfg: RobotConfig) -> int:
     """Add one box geom per piece to the static ``body``; return the first geom's id-to-be (the
-    pipe is added before the robot, so its geoms are numbered from 0).
+    world body's geoms come first, so the pipe's are numbered from 0).
 
     The shared attributes live in a default class, so each box costs three attribute writes;
     passing numpy rows is faster than lists (measured: ~6 µs a box, 2,100 boxes in ~13 ms).
@@ -451,17 +451,24 @@ def _add_pipe_geoms(spec: mujoco.MjSpec, body: mujoco.MjsBody, pos: np.ndarray, 
 def health_check(world: World, tolerance: float = 0.005) -> list[str]:
     """Problems of the current state (empty when healthy): MuJoCo warnings, non-finite state,
     robot geoms whose centre is farther from the network's centreline than the pipe's inner
-    radius + ``tolerance``."""
+    radius + ``tolerance`` (through a wall, or out of an open port)."""
     out = [f"warning {k} x{v}" for k, v in world.warnings().items()]
     d = world.data
     if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
         out.append("non-finite qpos/qvel")
         return out
+    net = world.network
     for g in world.robot_geoms:
-        loc = world.network.locate(d.geom_xpos[g])
-        radius = _diameter_at(world.network, loc.element) / 2.0
+        p = d.geom_xpos[g]
+        loc = net.locate(p)
+        radius = _diameter_at(net, loc.element) / 2.0
         if loc.distance > radius + tolerance:
             name = mujoco.mj_id2name(world.model, mujoco.mjtObj.mjOBJ_GEOM, int(g))
-            out.append(f"geom {name} {loc.distance:.4f} m off the centreline of element "
-                       f"{loc.element} (radius {radius:.4f})")
+            where = "off the centreline of"
+            for ref in net.open_ports:
+                port = net.port(ref)
+                if ref[0] == loc.element and np.dot(p - port.pos, port.dir) > 0.0:
+                    where = f"out of open port {list(ref)} of"
+            out.append(f"geom {name} {loc.distance:.4f} m {where} element {loc.element} "
+                       f"(radius {radius:.4f})")
     return out

@@ -1,0 +1,80 @@
+"""The simulator's speed figures (``piratenav bench``), measured on one core.
+
+* ``physics_steps_per_s``: raw ``mj_step`` on an episode's model of a random network;
+* ``physics_steps_per_control_step``: physics steps in one 20 Hz control step;
+* ``control_steps_per_s``: control steps including the camera image and every sensor;
+* ``control_overhead``: cost of a control step over the raw physics it contains;
+* ``camera_ms``: one 64×64 depth frame and its colour coding;
+* ``build_ms``: network → compiled model and data (median).
+"""
+
+from __future__ import annotations
+
+import platform
+import time
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from piratenav.pipes.config import NetworkConfig
+from piratenav.pipes.generate import generate
+from piratenav.sim.camera import colorize
+from piratenav.sim.sensors import Sensors
+from piratenav.sim.world import build_world
+
+CONTROL_HZ = 20.0
+
+
+def run_benchmark(segments: int = 10, seed: int = 0, physics_steps: int = 5000,
+                  control_steps: int = 200, builds: int = 10) -> dict[str, Any]:
+    """Measure every figure on one network of ``segments`` segments (see module docstring)."""
+    cfg = NetworkConfig(segments=segments, p_wide_start=0.0)
+    net = generate(cfg, np.random.default_rng(seed))
+
+    build_times = []
+    for _ in range(builds):
+        t0 = time.perf_counter()
+        world = build_world(net)
+        build_times.append(time.perf_counter() - t0)
+
+    world = build_world(net)
+    world.set_wheel_speeds(3.0)
+    world.step(n=200)  # settle the clamp so contacts are those of driving
+    t0 = time.perf_counter()
+    mujoco.mj_step(world.model, world.data, nstep=physics_steps)
+    physics_rate = physics_steps / (time.perf_counter() - t0)
+
+    world = build_world(net)
+    sensors = Sensors(world)
+    per_control = int(round(1.0 / (CONTROL_HZ * world.model.opt.timestep)))
+    world.set_wheel_speeds(3.0)
+    world.step(n=200)
+    t0 = time.perf_counter()
+    for _ in range(control_steps):
+        world.step(n=per_control)
+        sensors.read()
+    control_rate = control_steps / (time.perf_counter() - t0)
+
+    pos, forward, up = world.camera_pose()
+    cam = sensors.camera
+    assert cam is not None
+    cam.render(pos, forward, up)
+    t0 = time.perf_counter()
+    for _ in range(control_steps):
+        colorize(cam.render(pos, forward, up), cam.config.near, cam.config.far)
+    camera_ms = 1000.0 * (time.perf_counter() - t0) / control_steps
+
+    return {
+        "machine": f"{platform.machine()} {platform.node()}",
+        "network_segments": segments,
+        "network_elements": len(net.elements),
+        "pipe_geoms": len(world.pipe_elements),
+        "timestep": world.model.opt.timestep,
+        "physics_steps_per_s": round(physics_rate, 1),
+        "physics_steps_per_control_step": per_control,
+        "control_steps_per_s": round(control_rate, 1),
+        "control_overhead": round((per_control / physics_rate) ** -1 / control_rate, 3),
+        "camera_ms": round(camera_ms, 3),
+        "build_ms": round(1000.0 * float(np.median(build_times)), 2),
+    }

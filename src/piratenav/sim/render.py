@@ -1,0 +1,103 @@
+"""Pictures of a running world: a chase camera and the robot's own view, written as MP4 or GIF.
+
+Rendering uses ``mujoco.Renderer``; headless machines need ``MUJOCO_GL=egl`` (software Mesa
+works on the CPU), which :func:`ensure_headless_gl` sets when no display is present.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from piratenav.errors import InputError
+from piratenav.robot import names as N
+from piratenav.sim.world import World
+
+VIDEO_SUFFIXES = (".mp4", ".gif")
+
+
+def ensure_headless_gl() -> None:
+    """Pick EGL for MuJoCo's renderer when there is no display and nothing was chosen."""
+    if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
+        os.environ["MUJOCO_GL"] = "egl"
+
+
+def check_video_path(path: str | os.PathLike[str]) -> Path:
+    """Validate a video output path before any simulation runs."""
+    p = Path(path)
+    if p.suffix.lower() not in VIDEO_SUFFIXES:
+        raise InputError("--video", f"must end in {' or '.join(VIDEO_SUFFIXES)}, got {p.name!r}")
+    return p
+
+
+class FrameRecorder:
+    """Collects frames: a chase view of the robot (the pipe drawn translucent) beside the
+    robot's colour-coded depth view (§2.8), upscaled to the same height."""
+
+    def __init__(self, world: World, width: int = 480, height: int = 360,
+                 pipe_alpha: float = 0.25, distance: float = 0.9) -> None:
+        ensure_headless_gl()
+        self.world = world
+        self.width, self.height = width, height
+        for g in world.pipe_geoms:
+            world.model.geom_rgba[g] = (0.55, 0.6, 0.7, pipe_alpha)
+        world.model.vis.headlight.ambient[:] = (0.5, 0.5, 0.5)
+        self.renderer = mujoco.Renderer(world.model, height=height, width=width)
+        self.camera = mujoco.MjvCamera()
+        self.camera.type = mujoco.mjtCamera.mjCAMERA_FREE
+        self.camera.distance = distance
+        self.camera.azimuth = 135.0
+        self.camera.elevation = -25.0
+        self.frames: list[np.ndarray] = []
+        self._middle = world.sites[N.MIDDLE_SITE]
+
+    def capture(self, robot_view: np.ndarray | None = None) -> np.ndarray:
+        """Render the chase view now; ``robot_view`` (H, W, 3 uint8) is placed beside it."""
+        self.camera.lookat[:] = self.world.data.site_xpos[self._middle]
+        self.renderer.update_scene(self.world.data, self.camera)
+        frame = self.renderer.render()
+        if robot_view is not None:
+            scale = max(1, self.height // robot_view.shape[0])
+            big = np.repeat(np.repeat(robot_view, scale, axis=0), scale, axis=1)
+            pad = np.zeros((self.height, big.shape[1], 3), dtype=np.uint8)
+            pad[: big.shape[0]] = big[: self.height]
+            frame = np.concatenate([frame, pad], axis=1)
+        self.frames.append(frame)
+        return frame
+
+    def save(self, path: str | os.PathLike[str], fps: int = 20) -> Path:
+        """Write the frames (MP4 or GIF by suffix) atomically."""
+        return write_video(self.frames, path, fps)
+
+    def close(self) -> None:
+        self.renderer.close()
+
+
+def write_video(frames: list[np.ndarray], path: str | os.PathLike[str], fps: int = 20) -> Path:
+    """Write ``frames`` to ``path`` through a temporary file and an atomic rename."""
+    import imageio.v2 as imageio
+
+    target = check_video_path(path)
+    if not frames:
+        raise InputError("--video", "no frames were recorded")
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.stem}.", suffix=target.suffix)
+    os.close(fd)
+    try:
+        if target.suffix.lower() == ".gif":
+            imageio.mimsave(tmp, frames, duration=1.0 / fps, loop=0)
+        else:
+            with imageio.get_writer(tmp, fps=fps, codec="libx264", quality=7,
+                                    macro_block_size=8) as writer:
+                for f in frames:
+                    writer.append_data(f)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, target)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return target
