@@ -61,7 +61,8 @@ def poses(net: PipeNetwork, n: int, rng: np.random.Generator) -> list[tuple[np.n
         tangent = c.tangents[i]
         u = reference_perpendicular(tangent)
         v = np.cross(tangent, u)
-        ang, rad = rng.uniform(0.0, 2.0 * np.pi), 0.6 * c.diameters[i] / 2.0 * np.sqrt(rng.uniform())
+        ang = rng.uniform(0.0, 2.0 * np.pi)
+        rad = 0.6 * c.diameters[i] / 2.0 * np.sqrt(rng.uniform())
         pos = c.points[i] + rad * (np.cos(ang) * u + np.sin(ang) * v)
         fwd = tangent * rng.choice([-1.0, 1.0]) + 0.3 * rng.normal(size=3)
         up = np.cross(fwd, rng.normal(size=3))
@@ -138,6 +139,7 @@ def main() -> None:
         mr_best = min(mr_best, total / len(frames))
 
     kinds = sorted({k for *_, k in frames})
+    kind_of = np.array([k for *_, k in frames])
     out = {
         "device": platform.processor() or platform.machine(),
         "elements": len(net.elements),
@@ -146,9 +148,8 @@ def main() -> None:
         "camera_ms": round(best_mean * 1e3, 4),
         "camera_ms_median": round(float(np.median(per_frame)) * 1e3, 4),
         "camera_ms_p95": round(float(np.percentile(per_frame, 95)) * 1e3, 4),
-        "camera_ms_by_kind": {
-            k: round(float(np.mean([t for t, (*_, kk) in zip(per_frame, frames) if kk == k])) * 1e3, 4)
-            for k in kinds},
+        "camera_ms_by_kind": {k: round(float(np.mean(per_frame[kind_of == k])) * 1e3, 4)
+                              for k in kinds},
         "multiray_ms": round(mr_best * 1e3, 4),
         "multiray_pieces": pieces,
         "speedup": round(mr_best / best_mean, 2),

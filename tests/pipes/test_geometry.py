@@ -170,8 +170,10 @@ def test_pieces_as_objects_match_arrays() -> None:
     assert np.allclose([p.position for p in pieces], pos)
     assert np.allclose([p.quat for p in pieces], quat)
     assert np.allclose([p.half_size for p in pieces], half)
-    # 0.2 m in 0.03 m slices: 7 rings of 24
-    assert len(pieces) == 7 * 24
+    # a straight's wall is an exact prism: one ring of 24 boxes spans the whole element
+    assert len(pieces) == 24
+    sliced = collision_pieces(e, GeometryConfig(straight_slice_length=0.03))
+    assert len(sliced) == 7 * 24  # 0.2 m in 0.03 m slices
 
 
 def test_boxes_translate_with_the_element() -> None:
@@ -216,7 +218,7 @@ def test_coverage_detects_a_missing_box() -> None:
     """The coverage check is able to fail: remove one box and its patch of wall is bare."""
     e = make_straight(0, np.zeros(3), AXES[0], 0.3, 0.1)
     pos, rot, half = boxes(e)
-    gone = 5 * 24 + 3
+    gone = 3
     face = inner_faces(pos, rot, half)[gone]
     keep = np.arange(len(pos)) != gone
     d = distance_to_boxes(face[None], pos[keep], rot[keep], half[keep])
@@ -373,8 +375,9 @@ def test_tee_boxes(frame, d, arm_factor, transversal) -> None:
     near = np.abs(s_run) < d / 2
     assert np.all(b[2][on_run][near, 0] <= CFG.junction_slice * (1 + CFG.overlap) / 2 + 1e-9)
 
-    # coverage away from the openings (the 5-of-9 rule leaves steps of up to about a box)
-    margin = 0.012
+    # coverage away from the openings: the 5-of-9 rule leaves stair steps at the rim, measured
+    # up to 4.5 mm on the run and 8 mm on the branch (where the rim is steep, at its sides)
+    margin, margin_b = 0.006, 0.010
     n = 600
     theta = rng.uniform(0, 2 * np.pi, n)
     nrm = circle(t_run, theta)
@@ -382,7 +385,7 @@ def test_tee_boxes(frame, d, arm_factor, transversal) -> None:
     _, to_branch = radial(pts, centre, t_br)
     away = (to_branch > r + margin) | ((pts - centre) @ t_br < -margin)
     nrm_b = circle(t_br, theta)
-    hh = r * np.abs(nrm_b @ t_run) + margin + rng.uniform(0, 1, n) * (arm - r - margin)
+    hh = r * np.abs(nrm_b @ t_run) + margin_b + rng.uniform(0, 1, n) * (arm - r - margin_b)
     pts_b = centre + hh[:, None] * t_br + r * nrm_b
     ok_b = hh < arm
     assert_covered(np.vstack([pts[away], pts_b[ok_b]]), np.vstack([nrm[away], nrm_b[ok_b]]), b)

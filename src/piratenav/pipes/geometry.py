@@ -76,11 +76,15 @@ class GeometryConfig:
 
     ``slice_length``: box length along the centreline (corners: at most this arc length on the
     centreline); ``junction_slice``: the finer length within one diameter of a tee's junction;
-    ``overlap``: fractional overlap of neighbouring boxes, along and around the pipe.
+    ``overlap``: fractional overlap of neighbouring boxes, along and around the pipe;
+    ``straight_slice_length``: box length in straights and reducers, whose walls are exact
+    prisms and cones, so one box can span a whole element (the default). Fewer boxes is the
+    simulator's main speed lever: MuJoCo updates every static geom each step.
     """
 
     boxes_per_ring: int = 24
     slice_length: float = 0.03
+    straight_slice_length: float = 1.0
     junction_slice: float = 0.008
     wall_thickness: float = WALL_THICKNESS
     overlap: float = 0.15
@@ -91,7 +95,8 @@ class GeometryConfig:
             raise InputError("boxes_per_ring", "must be an integer")
         if not 8 <= n <= 512:
             raise InputError("boxes_per_ring", f"must be between 8 and 512, got {n}")
-        for name in ("slice_length", "junction_slice", "wall_thickness", "overlap"):
+        for name in ("slice_length", "straight_slice_length", "junction_slice", "wall_thickness",
+                     "overlap"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
                 raise InputError(name, f"must be a number, got {value!r}")
@@ -359,7 +364,7 @@ def _tee_boxes(e: Element, cfg: GeometryConfig) -> tuple[np.ndarray, np.ndarray,
     # run boxes in the branch's bore (near its axis, on the branch's side of the run), branch
     # boxes in the run's bore
     keep_run = _face_votes(*run, cfg.overlap, centre, t_br, r, True) < _DROP_VOTES
-    keep_br = _face_votes(*br, cfg.overlap, centre, t_run, r, False) < 1
+    keep_br = _face_votes(*br, cfg.overlap, centre, t_run, r, False) < _DROP_VOTES
     return tuple(np.concatenate([x[keep_run], y[keep_br]])  # type: ignore[return-value]
                  for x, y in zip(run, br))
 
@@ -370,7 +375,7 @@ def _element_boxes(e: Element, cfg: GeometryConfig) -> tuple[np.ndarray, np.ndar
         p0, p1 = e.ports[0].pos, e.ports[1].pos
         length = float(np.linalg.norm(p1 - p0))
         t = (p1 - p0) / length
-        bounds = _slices(length, cfg.slice_length)
+        bounds = _slices(length, cfg.straight_slice_length)
         return _line_rings(p0, t, bounds, e.ports[0].diameter / 2.0, e.ports[1].diameter / 2.0,
                            length, cfg).flat()
     if e.kind == "corner":
