@@ -231,7 +231,10 @@ def _line_rings(p0: np.ndarray, t: np.ndarray, bounds: np.ndarray, r0: float, r1
     r_at = lambda s: r0 + slope * s  # noqa: E731
     r_mid = r_at(s_mid)
     r_big = np.maximum(r_at(bounds[:-1]), r_at(bounds[1:]))
-    half_len = 0.5 * ds * np.sqrt(1.0 + slope * slope) * (1.0 + cfg.overlap)
+    # overlap neighbours by a fraction of the slice, but never reach more than half a wall
+    # thickness past the ends: an open port must not grow a lip
+    extra = np.minimum(0.5 * ds * cfg.overlap, 0.5 * cfg.wall_thickness)
+    half_len = (0.5 * ds + extra) * np.sqrt(1.0 + slope * slope)
     centre = p0[None, None, :] + s_mid[:, None, None] * t[None, None, :]
     col = lambda v: v[:, None]  # noqa: E731
     return _ring_boxes(centre, t[None, None, :], a[None, None, :], b[None, None, :], col(r_mid),

@@ -74,15 +74,14 @@ class ScriptedConfig:
     push_speed: float = 1.6
     #: Wheel speed while the front V pulls the back half through a tee.
     pull_speed: float = 3.0
-    #: Apex velocity command of the forced clamp (§4.2), rad/s towards closing.
+    #: Apex velocity command of the forced clamp (§4.2), rad/s towards closing; stalled, the
+    #: apex then presses with min(clamp_kv · speed, servo_torque).
     clamp_speed: float = 1.0
     #: Roll goal tolerance (§4.2: reached when within 5°).
     roll_tolerance: float = math.radians(5.0)
     #: Largest roll-joint turn of one swap, and its rate.
     roll_step: float = math.radians(100.0)
     roll_rate: float = 1.5
-    #: Gap left between the wheels and the wall by a released half in the centred posture.
-    release_gap: float = 0.006
     #: Durations of a clamp ramp, of a move between standard and centred posture, of a release.
     clamp_time: float = 0.5
     posture_time: float = 1.0
@@ -394,6 +393,7 @@ class ScriptedController:
         self.targets = world.data.ctrl[0:6].copy()
         self.wheels = np.zeros(6)
         self.mode = {N.BEND_1: "position", N.BEND_4: "position"}
+        self.apex_speed = {N.BEND_1: self.cfg.clamp_speed, N.BEND_4: self.cfg.clamp_speed}
         self.symmetric = {"back": False, "front": False}
 
     # ---- state -----------------------------------------------------------------------------
@@ -447,7 +447,7 @@ class ScriptedController:
         d.ctrl[0:6] = t
         d.ctrl[6:12] = self.wheels
         for j, k in _APEX_CTRL.items():
-            d.ctrl[k] = self.cfg.clamp_speed if self.mode[j] == "velocity" else 0.0
+            d.ctrl[k] = self.apex_speed[j] if self.mode[j] == "velocity" else 0.0
 
     def _set_mode(self, joint: str, mode: str) -> None:
         if self.mode[joint] != mode:
@@ -617,23 +617,38 @@ class ScriptedController:
                 self.symmetric[h] = True
 
     def _swap_roll(self, delta: float) -> None:
-        """One swap of §4.2 in the centred posture: release the back, turn the roll joint by
-        −delta (the back rolls by +delta), clamp the back, release the front, turn the roll
-        joint back to 0 (the front follows), clamp the front."""
+        """One swap of §4.2 in the centred posture: the back holds (its apex torque driven)
+        while the front hovers on one light wheel and the roll joint turns by +delta (the front
+        rolls by +delta); the front clamps and holds while the back hovers and the roll joint
+        turns back to 0 (the back follows); the back clamps.
+
+        Why one wheel: a centred half presses wheels 0/1 (4/5) with its apex torque τ only
+        against a reaction τ/L from the other half, at its far wheel on wall A (L ≈ 0.33 m, so
+        ~6 N); that wheel slides round the wall while the holding half keeps ~10× its friction.
+        """
         c, cfg = self.robot, self.cfg
         e = self._e()
-        clamp_b = posture(c, e, 0.0, "back", c.clamp_overbend)
-        clamp_f = posture(c, e, 0.0, "front", c.clamp_overbend)
-        free_b = posture(c, e - cfg.release_gap, 0.0, "back")
-        free_f = posture(c, e - cfg.release_gap, 0.0, "front")
-        turn = max(0.2, abs(delta) / cfg.roll_rate)
+        z = posture(c, e, 0.0, "both", c.clamp_overbend)
+        tilt = math.asin(min(1.0, e / c.link_length))
+        hover_front = {3: 0.0, 4: tilt, 5: -tilt}
+        hover_back = {0: tilt, 1: 0.0}
+        turn = max(0.3, abs(delta) / cfg.roll_rate)
         q0 = float(self.targets[_ROLL])
-        self.ramp(free_b, cfg.release_time)
-        self.ramp({_ROLL: q0 - delta}, turn)
-        self.ramp(clamp_b, cfg.clamp_time)
-        self.ramp(free_f, cfg.release_time)
+        self._set_mode(N.BEND_1, "velocity")  # the back holds by torque
+        self.ramp(hover_front, cfg.release_time)
+        self.ramp({_ROLL: q0 + delta}, turn)
+        self.wait(0.1)
+        self.ramp({k: z[k] for k in (3, 4, 5)}, cfg.clamp_time)
+        self._set_mode(N.BEND_4, "velocity")  # the front holds by torque
+        self.targets[0] = z[0]
+        self._set_mode(N.BEND_1, "position")
+        self.ramp(hover_back, cfg.release_time)
         self.ramp({_ROLL: 0.0}, turn)
-        self.ramp(clamp_f, cfg.clamp_time)
+        self.wait(0.1)
+        self.ramp({k: z[k] for k in (0, 1)}, cfg.clamp_time)
+        q = self.q()
+        self.targets[4] = min(q[4] + c.clamp_overbend, c.bend_range)
+        self._set_mode(N.BEND_4, "position")
 
     def roll_to(self, goal: float, attempts: int = 3) -> None:
         """Roll the robot to ``goal`` relative to the pipe (§4.2; within ``roll_tolerance``)."""
