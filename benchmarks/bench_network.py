@@ -14,7 +14,7 @@ import numpy as np
 
 from piratenav.pipes.config import NetworkConfig
 from piratenav.pipes.generate import generate
-from piratenav.pipes.geometry import GeometryConfig, network_piece_arrays
+from piratenav.pipes.geometry import GeometryConfig, clear_piece_cache, network_piece_arrays
 
 
 def _median_ms(fn, repeats: int) -> float:
@@ -43,9 +43,12 @@ def main() -> None:
         out[f"pieces_{segments}"] = int(len(network_piece_arrays(net, geometry)[0]))
         out[f"pieces_{segments}_ms"] = round(
             _median_ms(lambda: network_piece_arrays(net, geometry), args.repeats), 3)
-        closed = NetworkConfig(segments=segments, closed=True)
-        out[f"generate_closed_ms"] = round(
-            _median_ms(lambda: generate(closed, np.random.default_rng(next(seeds))), args.repeats), 3)
+        clear_piece_cache()
+        out[f"pieces_{segments}_uncached_ms"] = round(
+            _median_ms(lambda: (clear_piece_cache(), network_piece_arrays(net, geometry)), args.repeats), 3)
+    closed = NetworkConfig(closed=True, loops=2)
+    out["generate_closed_2_loops_ms"] = round(
+        _median_ms(lambda: generate(closed, np.random.default_rng(next(seeds))), args.repeats), 3)
     print(json.dumps(out))
 
 
