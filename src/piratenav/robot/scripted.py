@@ -65,6 +65,8 @@ class ScriptedConfig:
 
     #: Control period; the physics steps ``control_dt / timestep`` times per control step.
     control_dt: float = 0.01
+    #: Stopped wheels are held at their angle: speed command = −brake_gain · (angle − held).
+    brake_gain: float = 20.0
     #: Wheel speed when driving clamped (rad/s; 6 × 0.025 m = 0.15 m/s).
     drive_speed: float = 6.0
     #: Wheel speed of the last ``slow_distance`` before a stop.
@@ -80,7 +82,7 @@ class ScriptedConfig:
     #: Roll goal tolerance (§4.2: reached when within 5°).
     roll_tolerance: float = math.radians(5.0)
     #: Largest roll-joint turn of one swap, and its rate.
-    roll_step: float = math.radians(100.0)
+    roll_step: float = math.radians(25.0)
     roll_rate: float = 1.5
     #: Durations of a clamp ramp, of a move between standard and centred posture, of a release.
     clamp_time: float = 0.5
@@ -391,6 +393,11 @@ class ScriptedController:
         self._watch_best = -np.inf
         self._watch_since = 0.0
         self.targets = world.data.ctrl[0:6].copy()
+        self._wheel_qpos = world.model.jnt_qposadr[[world.joints[n] for n in N.WHEELS]]
+        self._wheel_dof = world.model.jnt_dofadr[[world.joints[n] for n in N.WHEELS]]
+        self._hold: np.ndarray | None = None
+        #: Wheels that roll freely (no motor torque) instead of braking when stopped.
+        self.free = np.zeros(6, dtype=bool)
         self.wheels = np.zeros(6)
         self.mode = {N.BEND_1: "position", N.BEND_4: "position"}
         self.apex_speed = {N.BEND_1: self.cfg.clamp_speed, N.BEND_4: self.cfg.clamp_speed}
@@ -445,7 +452,21 @@ class ScriptedController:
         if self.symmetric["front"]:
             t[3] = t[5] = -0.5 * q[4]
         d.ctrl[0:6] = t
-        d.ctrl[6:12] = self.wheels
+        stopped = not np.any(self.wheels)
+        if stopped and self.cfg.brake_gain > 0.0:
+            # hold the wheels where they stopped: a velocity servo fed back on the angle
+            angle = d.qpos[self._wheel_qpos]
+            if self._hold is None:
+                self._hold = angle.copy()
+            d.ctrl[6:12] = -self.cfg.brake_gain * (angle - self._hold)
+        else:
+            self._hold = None
+            d.ctrl[6:12] = self.wheels
+        if self.free.any():
+            # free-rolling wheels: command their own speed, so the motor gives no torque
+            d.ctrl[6:12][self.free] = d.qvel[self._wheel_dof][self.free]
+            if self._hold is not None:
+                self._hold[self.free] = d.qpos[self._wheel_qpos][self.free]
         for j, k in _APEX_CTRL.items():
             d.ctrl[k] = self.apex_speed[j] if self.mode[j] == "velocity" else 0.0
 
@@ -635,17 +656,22 @@ class ScriptedController:
         turn = max(0.3, abs(delta) / cfg.roll_rate)
         q0 = float(self.targets[_ROLL])
         self._set_mode(N.BEND_1, "velocity")  # the back holds by torque
+        self.free[:] = [False, False, False, True, True, True]
         self.ramp(hover_front, cfg.release_time)
         self.ramp({_ROLL: q0 + delta}, turn)
         self.wait(0.1)
         self.ramp({k: z[k] for k in (3, 4, 5)}, cfg.clamp_time)
         self._set_mode(N.BEND_4, "velocity")  # the front holds by torque
+        self.free[:] = False
+        self.wait(0.1)
+        self.free[:] = [True, True, True, False, False, False]
         self.targets[0] = z[0]
         self._set_mode(N.BEND_1, "position")
         self.ramp(hover_back, cfg.release_time)
         self.ramp({_ROLL: 0.0}, turn)
         self.wait(0.1)
         self.ramp({k: z[k] for k in (0, 1)}, cfg.clamp_time)
+        self.free[:] = False
         q = self.q()
         self.targets[4] = min(q[4] + c.clamp_overbend, c.bend_range)
         self._set_mode(N.BEND_4, "position")

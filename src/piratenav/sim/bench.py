@@ -21,31 +21,33 @@ from piratenav.pipes.config import NetworkConfig
 from piratenav.pipes.generate import generate
 from piratenav.sim.camera import colorize
 from piratenav.sim.sensors import Sensors
-from piratenav.sim.world import build_world
+from piratenav.sim.world import WindowConfig, build_world
 
 CONTROL_HZ = 20.0
 
 
 def run_benchmark(segments: int = 10, seed: int = 0, physics_steps: int = 5000,
-                  control_steps: int = 200, builds: int = 10) -> dict[str, Any]:
-    """Measure every figure on one network of ``segments`` segments (see module docstring)."""
+                  control_steps: int = 200, builds: int = 10, windowed: bool = True) -> dict[str, Any]:
+    """Measure every figure on one network of ``segments`` segments (see module docstring);
+    ``windowed``: simulate only the pipe near the robot (the default of the environments)."""
     cfg = NetworkConfig(segments=segments, p_wide_start=0.0)
     net = generate(cfg, np.random.default_rng(seed))
+    window = WindowConfig() if windowed else None
 
     build_times = []
     for _ in range(builds):
         t0 = time.perf_counter()
-        world = build_world(net)
+        world = build_world(net, window=window)
         build_times.append(time.perf_counter() - t0)
 
-    world = build_world(net)
+    world = build_world(net, window=window)
     world.set_wheel_speeds(3.0)
     world.step(n=200)  # settle the clamp so contacts are those of driving
     t0 = time.perf_counter()
     mujoco.mj_step(world.model, world.data, nstep=physics_steps)
     physics_rate = physics_steps / (time.perf_counter() - t0)
 
-    world = build_world(net)
+    world = build_world(net, window=window)
     sensors = Sensors(world)
     per_control = int(round(1.0 / (CONTROL_HZ * world.model.opt.timestep)))
     world.set_wheel_speeds(3.0)
@@ -68,13 +70,14 @@ def run_benchmark(segments: int = 10, seed: int = 0, physics_steps: int = 5000,
     return {
         "machine": f"{platform.machine()} {platform.node()}",
         "network_segments": segments,
+        "windowed": windowed,
         "network_elements": len(net.elements),
         "pipe_geoms": len(world.pipe_elements),
         "timestep": world.model.opt.timestep,
         "physics_steps_per_s": round(physics_rate, 1),
         "physics_steps_per_control_step": per_control,
         "control_steps_per_s": round(control_rate, 1),
-        "control_overhead": round((per_control / physics_rate) ** -1 / control_rate, 3),
+        "control_overhead": round(physics_rate / per_control / control_rate, 3),
         "camera_ms": round(camera_ms, 3),
         "build_ms": round(1000.0 * float(np.median(build_times)), 2),
     }

@@ -43,10 +43,10 @@ class FrameRecorder:
         ensure_headless_gl()
         self.world = world
         self.width, self.height = width, height
-        for g in world.pipe_geoms:
-            world.model.geom_rgba[g] = (0.55, 0.6, 0.7, pipe_alpha)
-        world.model.vis.headlight.ambient[:] = (0.5, 0.5, 0.5)
-        self.renderer = mujoco.Renderer(world.model, height=height, width=width)
+        self.pipe_alpha = pipe_alpha
+        self._generation = -1
+        self.renderer: mujoco.Renderer | None = None
+        self._refresh()
         self.camera = mujoco.MjvCamera()
         self.camera.type = mujoco.mjtCamera.mjCAMERA_FREE
         self.camera.distance = distance
@@ -55,8 +55,22 @@ class FrameRecorder:
         self.frames: list[np.ndarray] = []
         self._middle = world.sites[N.MIDDLE_SITE]
 
+    def _refresh(self) -> None:
+        """(Re)create the renderer for the world's current model (a windowed world rebuilds)."""
+        world = self.world
+        for g in world.pipe_geoms:
+            world.model.geom_rgba[g] = (0.55, 0.6, 0.7, self.pipe_alpha)
+        world.model.vis.headlight.ambient[:] = (0.5, 0.5, 0.5)
+        if self.renderer is not None:
+            self.renderer.close()
+        self.renderer = mujoco.Renderer(world.model, height=self.height, width=self.width)
+        self._generation = world.generation
+
     def capture(self, robot_view: np.ndarray | None = None) -> np.ndarray:
         """Render the chase view now; ``robot_view`` (H, W, 3 uint8) is placed beside it."""
+        if self.world.generation != self._generation:
+            self._refresh()
+        assert self.renderer is not None
         self.camera.lookat[:] = self.world.data.site_xpos[self._middle]
         self.renderer.update_scene(self.world.data, self.camera)
         frame = self.renderer.render()
@@ -74,7 +88,8 @@ class FrameRecorder:
         return write_video(self.frames, path, fps)
 
     def close(self) -> None:
-        self.renderer.close()
+        if self.renderer is not None:
+            self.renderer.close()
 
 
 def write_video(frames: list[np.ndarray], path: str | os.PathLike[str], fps: int = 20) -> Path:

@@ -67,6 +67,25 @@ def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True)
+class WindowConfig:
+    """Simulate only the pipe near the robot: elements whose centreline comes within ``radius``
+    of the robot's middle get collision pieces, and the model is rebuilt around the robot (state
+    carried over) once the middle has moved ``shift`` from where the window was centred.
+
+    MuJoCo updates every static geom each step, so a 50-element network steps about twice as
+    slowly as the ten elements around the robot; with a window the cost of a step no longer
+    grows with the network. ``radius − shift`` must exceed half the robot's length.
+    """
+
+    radius: float = 0.8
+    shift: float = 0.3
+
+    def __post_init__(self) -> None:
+        if not (0.0 < self.shift < self.radius):
+            raise InputError("window", f"need 0 < shift < radius, got shift {self.shift}, radius {self.radius}")
+
+
+@dataclass(frozen=True)
 class Placement:
     """Where the robot starts: free-joint qpos (7,), the six joint angles, the pipe's diameter
     there and its frame (axis, wall-B direction)."""
@@ -174,6 +193,16 @@ class World:
     robot_geoms: np.ndarray
     #: Build timings (ms): geometry, spec, compile, data.
     timings: dict[str, float] = field(default_factory=dict)
+    geometry: GeometryConfig = field(default_factory=GeometryConfig)
+    #: Simulate only the pipe near the robot (None: the whole network).
+    window: WindowConfig | None = None
+    #: Where the current window is centred, and how many times the model was rebuilt; holders
+    #: of ``model``/``data`` (a renderer) compare ``generation`` to know they must refresh.
+    window_centre: np.ndarray | None = None
+    generation: int = 0
+    #: Called with the world after every rebuild (re-apply runtime model edits, e.g. domain
+    #: randomisation).
+    on_rebuild: list = field(default_factory=list)
 
     # ---- index helpers -------------------------------------------------------------------
     @property
@@ -212,6 +241,44 @@ class World:
         if ctrl is not None:
             self.data.ctrl[:] = ctrl
         mujoco.mj_step(self.model, self.data, nstep=n)
+        if self.window is not None:
+            self.follow_robot()
+
+    def follow_robot(self) -> bool:
+        """Rebuild the windowed model around the robot when it has moved far enough (see
+        :class:`WindowConfig`); True when it did."""
+        assert self.window is not None and self.window_centre is not None
+        middle = self.data.site_xpos[self.sites[N.MIDDLE_SITE]]
+        if np.linalg.norm(middle - self.window_centre) < self.window.shift:
+            return False
+        self.rebuild(middle.copy())
+        return True
+
+    def rebuild(self, centre: np.ndarray | None = None) -> None:
+        """Compile the model again (around ``centre`` when windowed) and carry the whole state
+        over: time, qpos, qvel, actuator activations, controls, warm start, actuator modes."""
+        old_m, old_d = self.model, self.data
+        if centre is None:
+            centre = old_d.site_xpos[self.sites[N.MIDDLE_SITE]].copy()
+        root = old_d.qpos[:7].copy()
+        model, data, first, elements, _ = _compile(self.network, self.robot, self.geometry,
+                                                   old_m.opt.timestep, root, self.window, centre)
+        data.time = old_d.time
+        data.qpos[:] = old_d.qpos
+        data.qvel[:] = old_d.qvel
+        data.act[:] = old_d.act
+        data.ctrl[:] = old_d.ctrl
+        data.qacc_warmstart[:] = old_d.qacc_warmstart
+        model.opt.disableactuator = old_m.opt.disableactuator
+        self.model, self.data = model, data
+        self.pipe_geom_start, self.pipe_elements = first, np.asarray(elements)
+        self.geoms = {n: model.geom(n).id for n in N.SECTIONS + N.WHEELS}
+        self.robot_geoms = _robot_geoms(model)
+        self.window_centre = centre
+        self.generation += 1
+        for hook in self.on_rebuild:
+            hook(self)
+        mujoco.mj_forward(model, data)
 
     def set_servo_targets(self, targets: dict[str, float] | Sequence[float]) -> None:
         """Servo targets by joint name, or all six in :data:`~piratenav.robot.names.JOINTS`
@@ -340,6 +407,8 @@ class World:
         posture = posture or self.posture
         placement = place_robot(self.network, self.robot, start, roll, posture)
         self.placement, self.posture = placement, posture
+        if self.window is not None:
+            self.rebuild(placement.root_qpos[:3] + 0.5 * self.robot.length * placement.axis)
         _apply_placement(self, clamp)
 
 
@@ -358,21 +427,77 @@ def _apply_placement(world: World, clamp: bool) -> None:
 
 def build_world(network: PipeNetwork, robot: RobotConfig | None = None, *, start: Start = "start",
                 roll: float = 0.0, posture: Posture = "fit", clamp: bool = True,
-                geometry: GeometryConfig | None = None, timestep: float = TIMESTEP) -> World:
+                geometry: GeometryConfig | None = None, timestep: float = TIMESTEP,
+                window: WindowConfig | None = None) -> World:
     """Compile ``network`` and the robot into a :class:`World`, the robot placed by
     :func:`place_robot` (default: just inside the start port, in its clamp fit, with the servo
     targets already at the clamp, so it holds even in a vertical pipe from the first step).
 
     ``posture="straight"`` places it unbent, resting on wall A, targets at 0; call
-    :meth:`World.clamp` to clamp it.
+    :meth:`World.clamp` to clamp it. ``window`` simulates only the pipe near the robot and
+    follows it (see :class:`WindowConfig`).
     """
     cfg = robot or RobotConfig()
     geo = geometry or GeometryConfig()
     t0 = time.perf_counter()
     placement = place_robot(network, cfg, start, roll, posture)
-    pos, quat, half, elements = network_piece_arrays(network, geo)
-    t1 = time.perf_counter()
+    centre = None
+    if window is not None:
+        # the robot's middle at its placement (the roll joint, halfway along the stations)
+        centre = placement.root_qpos[:3] + 0.5 * cfg.length * placement.axis
+    model, data, first, elements, timings = _compile(network, cfg, geo, timestep,
+                                                     placement.root_qpos, window, centre)
 
+    def ids(objtype: mujoco.mjtObj, count: int) -> dict[str, int]:
+        out = {}
+        for i in range(count):
+            name = mujoco.mj_id2name(model, objtype, i)
+            if name:
+                out[name] = i
+        return out
+
+    world = World(
+        model=model, data=data, network=network, robot=cfg, placement=placement, posture=posture,
+        bodies=ids(mujoco.mjtObj.mjOBJ_BODY, model.nbody),
+        joints=ids(mujoco.mjtObj.mjOBJ_JOINT, model.njnt),
+        actuators=ids(mujoco.mjtObj.mjOBJ_ACTUATOR, model.nu),
+        geoms={n: model.geom(n).id for n in N.SECTIONS + N.WHEELS},
+        sites=ids(mujoco.mjtObj.mjOBJ_SITE, model.nsite),
+        cameras=ids(mujoco.mjtObj.mjOBJ_CAMERA, model.ncam),
+        pipe_geom_start=first, pipe_elements=np.asarray(elements),
+        robot_geoms=_robot_geoms(model), geometry=geo, window=window,
+    )
+    t4 = time.perf_counter()
+    _apply_placement(world, clamp)
+    world.window_centre = centre
+    t5 = time.perf_counter()
+    timings["data_ms"] += 1e3 * (t5 - t4)
+    timings["build_ms"] = 1e3 * (t5 - t0)
+    world.timings = timings
+    return world
+
+
+def _robot_geoms(model: mujoco.MjModel) -> np.ndarray:
+    robot_bodies = {model.body(n).id for n in N.SECTIONS + N.WHEELS}
+    return np.flatnonzero(np.isin(model.geom_bodyid, list(robot_bodies)))
+
+
+def window_elements(network: PipeNetwork, centre: np.ndarray, radius: float) -> np.ndarray:
+    """Indices of the elements whose centreline comes within ``radius`` of ``centre``."""
+    tree, elem, _, _ = network._lookup
+    return np.unique(elem[tree.query_ball_point(np.asarray(centre, dtype=float), radius)])
+
+
+def _compile(network: PipeNetwork, cfg: RobotConfig, geo: GeometryConfig, timestep: float,
+             root_qpos: np.ndarray, window: WindowConfig | None, centre: np.ndarray | None
+             ) -> tuple[mujoco.MjModel, mujoco.MjData, int, np.ndarray, dict[str, float]]:
+    """Spec → model → data for the network's pipe (or its window) and the robot."""
+    t0 = time.perf_counter()
+    pos, quat, half, elements = network_piece_arrays(network, geo)
+    if window is not None and centre is not None:
+        keep = np.isin(elements, window_elements(network, centre, window.radius))
+        pos, quat, half, elements = pos[keep], quat[keep], half[keep], elements[keep]
+    t1 = time.perf_counter()
     spec = mujoco.MjSpec()
     spec.modelname = "piratenav"
     spec.compiler.degree = False
@@ -388,39 +513,15 @@ def build_world(network: PipeNetwork, robot: RobotConfig | None = None, *, start
     # the boxes go on the world body itself: measured ~1.5x faster stepping than one static
     # child body holding them (MuJoCo's broad phase then skips the 2,000 static boxes)
     first = _add_pipe_geoms(spec, spec.worldbody, pos, quat, half, cfg)
-    add_robot(spec, cfg, placement.root_qpos[:3], placement.root_qpos[3:])
+    add_robot(spec, cfg, root_qpos[:3], root_qpos[3:7])
     t2 = time.perf_counter()
     model = spec.compile()
     t3 = time.perf_counter()
     data = mujoco.MjData(model)
     t4 = time.perf_counter()
-
-    def ids(objtype: mujoco.mjtObj, count: int) -> dict[str, int]:
-        out = {}
-        for i in range(count):
-            name = mujoco.mj_id2name(model, objtype, i)
-            if name:
-                out[name] = i
-        return out
-
-    robot_bodies = {model.body(n).id for n in N.SECTIONS + N.WHEELS}
-    world = World(
-        model=model, data=data, network=network, robot=cfg, placement=placement, posture=posture,
-        bodies=ids(mujoco.mjtObj.mjOBJ_BODY, model.nbody),
-        joints=ids(mujoco.mjtObj.mjOBJ_JOINT, model.njnt),
-        actuators=ids(mujoco.mjtObj.mjOBJ_ACTUATOR, model.nu),
-        geoms={n: model.geom(n).id for n in N.SECTIONS + N.WHEELS},
-        sites=ids(mujoco.mjtObj.mjOBJ_SITE, model.nsite),
-        cameras=ids(mujoco.mjtObj.mjOBJ_CAMERA, model.ncam),
-        pipe_geom_start=first, pipe_elements=np.asarray(elements),
-        robot_geoms=np.flatnonzero(np.isin(model.geom_bodyid, list(robot_bodies))),
-    )
-    _apply_placement(world, clamp)
-    t5 = time.perf_counter()
-    world.timings = {"geometry_ms": 1e3 * (t1 - t0), "spec_ms": 1e3 * (t2 - t1),
-                     "compile_ms": 1e3 * (t3 - t2), "data_ms": 1e3 * (t5 - t3),
-                     "build_ms": 1e3 * (t5 - t0)}
-    return world
+    timings = {"geometry_ms": 1e3 * (t1 - t0), "spec_ms": 1e3 * (t2 - t1),
+               "compile_ms": 1e3 * (t3 - t2), "data_ms": 1e3 * (t4 - t3)}
+    return model, data, first, elements, timings
 
 
 def _add_pipe_geoms(spec: mujoco.MjSpec, body: mujoco.MjsBody, pos: np.ndarray, quat: np.ndarray,
