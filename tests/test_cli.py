@@ -81,3 +81,26 @@ def test_demo_writes_its_outputs(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert summary["elements"] > 3
     for name in ("network.json", "network.png", "graph.png", "network.stl"):
         assert (out / name).exists()
+
+
+def test_scripted_straight_json_and_video(tmp_path: Path) -> None:
+    video = tmp_path / "run.gif"
+    proc = run("scripted", "--preset", "straight", "--seed", "1", "--json", "--video", str(video),
+               "--frame-every", "100")
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert result["success"] is True and result["reason"] == "reached target"
+    assert {"sim_time", "distance", "elements_visited"} <= set(result)
+    assert result["distance"] > 0.5
+    assert video.stat().st_size > 0
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["scripted", "--preset", "corner", "--goal", "sideways"], "goal"),
+    (["scripted", "--preset", "corner", "--video", "x.avi"], "--video"),
+    (["scripted"], "--preset"),
+    (["bench", "--segments", "x"], "--segments"),
+])
+def test_scripted_and_bench_bad_input(args: list[str], needle: str) -> None:
+    proc = run(*args)
+    assert proc.returncode == 2 and needle in proc.stderr and "Traceback" not in proc.stderr

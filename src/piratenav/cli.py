@@ -163,6 +163,49 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_scripted(args: argparse.Namespace) -> int:
+    from piratenav.pipes.goals import parse_goal
+    from piratenav.pipes.network import PipeNetwork
+    from piratenav.pipes.presets import preset
+    from piratenav.robot.scripted import run_scripted
+
+    goal = parse_goal(args.goal) if args.goal is not None else None
+    if args.video is not None:
+        from piratenav.sim.render import check_video_path
+
+        check_video_path(args.video)
+    if args.network is not None:
+        net = PipeNetwork.load(args.network)
+    else:
+        net = preset(args.preset, wide=args.wide, rotation=args.rotation)
+    recorder: dict[str, Any] = {}
+
+    def on_frame(world: Any) -> None:
+        from piratenav.sim.camera import DepthCamera
+        from piratenav.sim.render import FrameRecorder
+
+        if "rec" not in recorder:
+            recorder["rec"] = FrameRecorder(world)
+            recorder["cam"] = DepthCamera(world.network)
+        cam = recorder["cam"]
+        recorder["rec"].capture(cam.render_rgb(*world.camera_pose()))
+
+    result = run_scripted(net, goal=goal, seed=args.seed,
+                          on_frame=on_frame if args.video is not None else None,
+                          frame_every=args.frame_every)
+    if args.video is not None and "rec" in recorder:
+        recorder["rec"].save(args.video, fps=max(1, round(100 / args.frame_every / args.speedup)))
+        recorder["rec"].close()
+    summary = result.to_dict()
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(f"{'success' if result.success else 'failed'}: {result.reason}; "
+              f"{result.sim_time:.1f} s simulated, {result.distance:.2f} m, "
+              f"{len(result.elements_visited)} elements visited")
+    return 0 if result.success else 1
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from piratenav.sim.bench import run_benchmark
 
@@ -228,6 +271,26 @@ def build_parser() -> argparse.ArgumentParser:
     show.add_argument("--graph-png", type=Path, help="also draw its graph (fig. 5.3)")
     show.add_argument("--stl", type=Path, help="also export STL")
     show.set_defaults(func=_cmd_show)
+
+    from piratenav.pipes.presets import PRESETS
+
+    scripted = sub.add_parser("scripted", help="the operator's scripted moves (§3.5) through a "
+                                               "preset or a network file")
+    src = scripted.add_mutually_exclusive_group(required=True)
+    src.add_argument("--preset", choices=tuple(PRESETS))
+    src.add_argument("--network", type=Path, help="network JSON")
+    scripted.add_argument("--goal", help="at the first bend: left, right (§4.3.3), a Table 4.1 "
+                                         "direction 0-5 or +x/-x/+y/-y/+z/-z")
+    scripted.add_argument("--seed", type=int, default=0, help="seed of the random start roll")
+    scripted.add_argument("--wide", action="store_true", help="preset: start in the wide pipe")
+    scripted.add_argument("--rotation", type=int, default=0, choices=(0, 1, 2, 3),
+                          help="preset: corner / longitudinal-tee rotation")
+    scripted.add_argument("--video", type=Path, help="write a video (.mp4 or .gif)")
+    scripted.add_argument("--frame-every", type=int, default=10,
+                          help="record a frame every N control steps of 0.01 s (10)")
+    scripted.add_argument("--speedup", type=float, default=2.0, help="video speed-up (2x)")
+    scripted.add_argument("--json", action="store_true", help="last line: one JSON object")
+    scripted.set_defaults(func=_cmd_scripted)
 
     bench = sub.add_parser("bench", help="simulator speed figures on this machine (one core)")
     bench.add_argument("--json", action="store_true", help="print one JSON object")

@@ -76,8 +76,6 @@ class EnvConfig(_Frozen):
     p_wide_start: float = Field(default=0.5, ge=0.0, le=1.0)
     #: §5.3: the start pipe's direction, drawn uniformly from horizontal/up/down by default.
     start_orientation: StartOrientation = "random"
-    #: Straights before the bend (the robot is ~0.54 m long: 4 straights of 0.15 m hold it).
-    lead_in: int = Field(default=4, ge=3, le=20)
     #: Nominal pipe diameter (m) and the generator's geometry (see NetworkConfig).
     nominal_diameter: float = Field(default=0.1, ge=0.08, le=0.1)
     element_length: float = Field(default=0.15, ge=0.1, le=0.5)
@@ -109,6 +107,19 @@ class EnvConfig(_Frozen):
         return max(1, int(math.ceil(self.max_episode_seconds / (self.substeps * 0.002) - 1e-9)))
 
 
+class DriveConfig(EnvConfig):
+    """Options of the driving tasks' action spaces (§4.3.2, §6.6.2; see
+    :mod:`piratenav.envs.actions`)."""
+
+    #: ``9``: clamp velocity, 5 joints, 3 back wheels forced forward; ``9-backward``: the
+    #: majority-sign rule; ``10``: plus a direction action; ``12``: all six wheels.
+    action_space: DriveActionSpace = "9"
+    #: The apex joint driven in velocity mode (§4.3.2's forced clamping).
+    clamp_joint: ClampJoint = "bend_1"
+    #: Velocity-driven clamp joint (True) or a position setpoint like the others (False).
+    forced_clamp: bool = True
+
+
 def _nest(kwargs: dict[str, Any]) -> dict[str, Any]:
     """``{"a.b": 1}`` → ``{"a": {"b": 1}}`` (merging with an ``a`` dict given as well)."""
     out: dict[str, Any] = {}
@@ -129,14 +140,15 @@ def _nest(kwargs: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _allowed(model: type[BaseModel], path: list[str]) -> list[str]:
+def _model_at(model: type[BaseModel], path: list[str]) -> type[BaseModel]:
+    """The nested config model reached by ``path`` (field names)."""
     for part in path:
         field = model.model_fields.get(part)
         ann = field.annotation if field is not None else None
         if not (isinstance(ann, type) and issubclass(ann, BaseModel)):
             break
         model = ann
-    return sorted(model.model_fields)
+    return model
 
 
 def _describe(model: type[BaseModel], loc: tuple[Any, ...]) -> str:
@@ -170,12 +182,15 @@ def parse_config(config_type: type[C], kwargs: dict[str, Any]) -> C:
     except ValidationError as err:
         first = err.errors()[0]
         loc = tuple(first["loc"])
-        name = ".".join(str(p) for p in loc) or "config"
-        if first["type"] == "extra_forbidden":
-            allowed = _allowed(config_type, [str(p) for p in loc[:-1]])
-            raise InputError(name, f"unknown option for {config_type.__name__}; allowed: "
-                                   f"{', '.join(allowed)}") from None
-        allowed = _describe(config_type, loc)
+        name = ".".join(str(p) for p in loc)
         msg = first["msg"].removeprefix("Value error, ")
+        if first["type"] == "extra_forbidden":
+            model = _model_at(config_type, [str(p) for p in loc[:-1]])
+            raise InputError(name, f"unknown option for {model.__name__}; allowed: "
+                                   f"{', '.join(sorted(model.model_fields))}") from None
+        if not name:  # a check across fields names its field in the message: "field: why"
+            name, _, msg = msg.partition(": ") if ": " in msg else ("config", "", msg)
+            raise InputError(name, msg) from None
+        allowed = _describe(config_type, loc)
         raise InputError(name, f"{msg}" + (f" (allowed: {allowed})" if allowed else "")
                          + f"; got {first.get('input')!r}") from None

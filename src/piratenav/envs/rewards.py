@@ -25,7 +25,7 @@ def progress(previous_distance: float, distance: float, weight: float = 1000.0) 
 def image_spread(image: np.ndarray, weight: float = 10.0) -> float:
     """Eq. 4.2's second term: ``weight · (σR + σG + σB)``, the per-channel standard deviations of
     the image scaled to [0, 1] (so the term lies in [0, 1.5·weight])."""
-    px = np.asarray(image, dtype=np.float32).reshape(-1, image.shape[-1]) / 255.0
+    px = np.asarray(image, dtype=np.float64).reshape(-1, image.shape[-1]) / 255.0
     return weight * float(px.std(axis=0).sum())
 
 

@@ -12,12 +12,13 @@ Moves (each a method of :class:`ScriptedController`):
 * :meth:`~ScriptedController.drive` forward or backward on all or some wheels, clamped by the
   forced clamping of §2.8/§4.2 (the apex joints in velocity mode, the other bends keeping each V
   symmetric), which adapts the clamp to the diameter (reducers);
-* :meth:`~ScriptedController.roll_to` a roll angle relative to the pipe (§4.2): both V's move to
-  a *centred* posture (the middle module on the pipe axis, so the roll joint's axis is the pipe's),
-  one half releases, the roll joint turns, that half clamps, the other releases, the roll joint
-  turns back, it clamps;
+* :meth:`~ScriptedController.roll_to` a roll angle relative to the pipe (§4.2's swap): both V's
+  move to a *centred* posture (the middle module on the pipe axis, so the roll joint's axis is
+  the pipe's); one half holds while the other rests on a single wheel and the roll joint turns
+  it; they swap and the roll joint turns back, so the first half follows; ≤ 25° per swap;
 * :meth:`~ScriptedController.steer` through a bend: a smooth corner is driven through with the
-  bending plane in the corner's plane; a tee branch is entered by *follow-the-leader*
+  bending plane in the corner's plane; a tee branch (or a mitred corner) is entered by
+  *follow-the-leader*
   (shared/notes/mujoco-feasibility.md): the back V clamped pushes slowly while the front joints
   are recomputed every control step so the front stations lie on a planned planar path (the outer
   wall of the incoming pipe, an arc, the exit axis), with the front V's apex on the inner wall of
@@ -40,7 +41,7 @@ import numpy as np
 
 from piratenav.errors import InputError
 from piratenav.pipes.elements import reference_perpendicular
-from piratenav.pipes.goals import BINARY_GOALS, DIRECTIONS, Goal, parse_goal, resolve_goal
+from piratenav.pipes.goals import DIRECTIONS, Goal, parse_goal, resolve_goal
 from piratenav.pipes.network import PipeNetwork, PortRef
 from piratenav.pipes.planning import plan_route
 from piratenav.robot import names as N
@@ -54,9 +55,6 @@ _BACK_JOINTS = (0, 1)  # indices into names.JOINTS: bend_1, bend_2
 _FRONT_JOINTS = (3, 4, 5)  # bend_3, bend_4, bend_5
 _ROLL = 2
 _APEX_CTRL = {N.BEND_1: 12, N.BEND_4: 13}  # ctrl index of the apex velocity actuators
-#: Wheels 1 and 4 spin the other way round (they sit on wall B in a clamp): their sign for
-#: driving a wheel that rolls on wall A (the −z side of its section).
-_WALL_A_SIGN = np.array([1.0, -1.0, 1.0, 1.0, -1.0, 1.0])
 
 
 @dataclass(frozen=True)
@@ -67,6 +65,9 @@ class ScriptedConfig:
     control_dt: float = 0.01
     #: Stopped wheels are held at their angle: speed command = −brake_gain · (angle − held).
     brake_gain: float = 20.0
+    #: Integral action on shape joints (1/s) and the largest correction it may add (rad).
+    integral_gain: float = 4.0
+    integral_limit: float = 0.3
     #: Wheel speed when driving clamped (rad/s; 6 × 0.025 m = 0.15 m/s).
     drive_speed: float = 6.0
     #: Wheel speed of the last ``slow_distance`` before a stop.
@@ -81,6 +82,8 @@ class ScriptedConfig:
     clamp_speed: float = 1.0
     #: Roll goal tolerance (§4.2: reached when within 5°).
     roll_tolerance: float = math.radians(5.0)
+    #: Before rolling for a bend, drive until the front tip is this far before the bend.
+    roll_clearance: float = 0.04
     #: Largest roll-joint turn of one swap, and its rate.
     roll_step: float = math.radians(25.0)
     roll_rate: float = 1.5
@@ -396,6 +399,9 @@ class ScriptedController:
         self._wheel_qpos = world.model.jnt_qposadr[[world.joints[n] for n in N.WHEELS]]
         self._wheel_dof = world.model.jnt_dofadr[[world.joints[n] for n in N.WHEELS]]
         self._hold: np.ndarray | None = None
+        #: Joints whose servo target carries an integral correction (see _apply).
+        self.integrate = np.zeros(6, dtype=bool)
+        self.bias = np.zeros(6)
         #: Wheels that roll freely (no motor torque) instead of braking when stopped.
         self.free = np.zeros(6, dtype=bool)
         self.wheels = np.zeros(6)
@@ -451,6 +457,15 @@ class ScriptedController:
             t[1] = -0.5 * q[0]
         if self.symmetric["front"]:
             t[3] = t[5] = -0.5 * q[4]
+        if self.integrate.any():
+            # integral action on the shape joints: the soft servos (kp 8 N·m/rad) would yield
+            # ~0.2 rad under the loads of a one-half hold; the bias removes the steady error
+            q = self.q() if q is None else q
+            err = np.where(self.integrate, t - q, 0.0)
+            lim = self.cfg.integral_limit
+            self.bias = np.clip(self.bias + self.cfg.integral_gain * self.cfg.control_dt * err,
+                                -lim, lim)
+            t = t + np.where(self.integrate, self.bias, 0.0)
         d.ctrl[0:6] = t
         stopped = not np.any(self.wheels)
         if stopped and self.cfg.brake_gain > 0.0:
@@ -541,6 +556,10 @@ class ScriptedController:
             for k, v in g.items():
                 self.targets[k] = v if callable(goal) else begin[k] + (v - begin[k]) * f
             self.tick()
+
+    def at_end(self) -> bool:
+        """The front tip is at the far end of the route (stop, or it leaves the pipe)."""
+        return self.tip_s >= self.route.line.length - self.cfg.end_margin
 
     def _e(self, diameter: float | None = None) -> float:
         return (diameter or self.diameter_here()) / 2.0 - self.robot.wheel_radius
@@ -676,40 +695,50 @@ class ScriptedController:
         self.targets[4] = min(q[4] + c.clamp_overbend, c.bend_range)
         self._set_mode(N.BEND_4, "position")
 
+    def _roll_ok(self, goal: float) -> bool:
+        tol = self.cfg.roll_tolerance
+        return abs(_wrap(goal - self.roll("back"))) <= tol and \
+            abs(_wrap(goal - self.roll("front"))) <= tol
+
     def roll_to(self, goal: float, attempts: int = 3) -> None:
         """Roll the robot to ``goal`` relative to the pipe (§4.2; within ``roll_tolerance``)."""
         cfg = self.cfg
-        err = _wrap(goal - self.roll("back"))
-        if abs(err) <= cfg.roll_tolerance and abs(_wrap(goal - self.roll("front"))) <= \
-                cfg.roll_tolerance:
+        if self._roll_ok(goal):
             return
         self._move(f"roll to {math.degrees(goal):.0f}°")
         self.to_centred()
+        self.integrate[:] = [False, True, False, True, False, True]
         for _ in range(attempts):
             err = _wrap(goal - 0.5 * (self.roll("back") + self.roll("front")))
-            if abs(_wrap(goal - self.roll("back"))) <= cfg.roll_tolerance and \
-                    abs(_wrap(goal - self.roll("front"))) <= cfg.roll_tolerance:
+            if self._roll_ok(goal):
                 break
             steps = max(1, math.ceil(abs(err) / cfg.roll_step))
             for _ in range(steps):
                 self._swap_roll(err / steps)
+        self.integrate[:] = False
+        self.bias[:] = 0.0
         self.to_standard()
 
     # ---- bends -----------------------------------------------------------------------------
-    def required_roll(self, bend: Bend) -> float | None:
-        """The roll a bend asks for: at a turn the bending plane in the turn's plane with the
-        apex wheels (wall B) on the inner wall (feasibility note); a tee passed straight on with
-        the plane across its branch, so no wheel runs over the opening."""
+    def required_roll(self, bend: Bend) -> float:
+        """The roll a bend asks for. A turn that is steered: the bending plane in the turn's
+        plane with the apex wheels (wall B) on the inner wall (feasibility note: the other way
+        round jams). A smooth corner: its plane, either way up (both pass), the nearer one. A
+        tee passed straight on: the plane across its branch, so no wheel runs over the opening."""
         axis = bend.t_in
         if bend.straight_on:
             branch = self.world.network.elements[bend.element].ports[2].dir
-            return roll_of(axis, np.cross(axis, branch))
+            return self._nearer(roll_of(axis, np.cross(axis, branch)))
         inner = roll_of(axis, bend.t_out)
-        if bend.kind == "corner" and not self.cfg.corner_apex_inner:
-            now = self.roll("back")
-            outer = _wrap(inner + math.pi)
-            return inner if abs(_wrap(inner - now)) <= abs(_wrap(outer - now)) else outer
+        if not self.needs_steering(bend) and not self.cfg.corner_apex_inner:
+            return self._nearer(inner)
         return inner
+
+    def _nearer(self, roll: float) -> float:
+        """``roll`` or ``roll + π`` (the same plane upside down), whichever is nearer now."""
+        now = self.roll("back")
+        flipped = _wrap(roll + math.pi)
+        return roll if abs(_wrap(roll - now)) <= abs(_wrap(flipped - now)) else flipped
 
     def turn_coords(self, bend: Bend, p: np.ndarray) -> np.ndarray:
         r = p - bend.centre
@@ -720,15 +749,42 @@ class ScriptedController:
         x = self.section_axis(k)
         return math.atan2(float(np.dot(x, bend.t_out)), float(np.dot(x, bend.t_in)))
 
-    def steer(self, bend: Bend) -> None:
-        """Take ``bend`` from a stop just before it to the robot clamped past it."""
-        if bend.kind == "corner" or bend.straight_on:
-            self._move(f"through {bend.kind} {bend.element}")
-            self.drive_to(bend.s_exit + self.robot.length + 0.03)
-            return
-        self._steer_tee(bend)
+    def needs_steering(self, bend: Bend) -> bool:
+        """A tee's turn or a mitred corner needs follow-the-leader; a smooth corner (radius
+        1.5 D) and a tee passed straight on are driven through clamped."""
+        if bend.straight_on:
+            return False
+        return bend.kind == "tee" or self.world.network.elements[bend.element].sharp
 
-    def _steer_tee(self, bend: Bend) -> None:
+    def steer(self, bend: Bend) -> None:
+        """Take ``bend`` towards its outlet ``bend.exit``, from anywhere in the straight before
+        it (rolled by :meth:`required_roll`) to the robot clamped past it."""
+        cfg = self.cfg
+        if not self.needs_steering(bend):
+            self._move(f"through {bend.kind} {bend.element}")
+            goal = min(bend.s_exit + self.robot.length + 0.03,
+                       self.route.line.length - cfg.end_margin)
+            later = [b.s_entry for b in self.route.bends if b.s_entry > bend.s_entry]
+            if later:  # not into the next bend yet: it may need a roll first
+                goal = min(goal, max(bend.s_exit, later[0] - cfg.roll_clearance))
+            self.drive_to(goal)
+            return
+        a_stop = cfg.exit_offset - cfg.turn_radius - 0.01
+        tip_a = lambda: self.turn_coords(bend, self.tip())[0]  # noqa: E731
+        self._move(f"approach {bend.kind} {bend.element}")
+        self.watch(tip_a)
+        while tip_a() < a_stop:
+            left = a_stop - tip_a()
+            self.wheels = np.full(6, cfg.drive_speed if left > cfg.slow_distance
+                                  else cfg.slow_speed)
+            self.tick()
+        self.wheels = np.zeros(6)
+        self.watch(None)
+        self._follow_the_leader(bend)
+
+    def _follow_the_leader(self, bend: Bend) -> None:
+        """The turn of the feasibility note: push the front along the path, clamp it in the
+        exit pipe, pull the back half along the same path, clamp it."""
         c, cfg = self.robot, self.cfg
         e = self._e(bend.diameter)
         radius_pipe = bend.diameter / 2.0
@@ -740,11 +796,11 @@ class ScriptedController:
         push = cfg.push_speed * np.array([1.0, 1.0, 1.0, 1.0, -1.0, 1.0])
 
         # Phase A: back V clamped pushes; the front joints put the front stations on the path.
-        self._move(f"follow-the-leader into tee {bend.element}")
+        self._move(f"follow-the-leader into {bend.kind} {bend.element}")
         self.symmetric["front"] = False
         self._set_mode(N.BEND_4, "position")
         self.watch(lambda: tc(self.wheel_pos(2))[0])
-        while tc(self.wheel_pos(2))[0] < a_end:
+        while tc(self.wheel_pos(2))[0] < a_end and not self.at_end():
             self._lead_front(bend, path, lengths_front)
             self.wheels = push
             self.tick()
@@ -774,11 +830,13 @@ class ScriptedController:
         b_end = -e + cfg.turn_radius + cfg.pull_margin
         self.watch(lambda: tc(self.wheel_pos(0))[1] + tc(self.wheel_pos(0))[0])
         speeds = cfg.pull_speed * np.array([1.0, -1.0, 1.0, 1.0, 1.0, 1.0])
-        while tc(self.wheel_pos(0))[1] < b_end:
-            self._trail_back(bend, path, exit_heading + tilt)
+        while tc(self.wheel_pos(0))[1] < b_end and not self.at_end():
+            self._trail_back(bend, path)
             self.wheels = speeds
             self.tick()
         self.wheels = np.zeros(6)
+        if self.at_end():  # an exit shorter than the robot: the front clamp holds it there
+            return
 
         # Clamp the back in the exit pipe (centred), then both to the standard clamp.
         self._move("clamp back in the exit")
@@ -800,7 +858,7 @@ class ScriptedController:
                                                 self.robot.bend_range))
             prev = self.heading(bend, joint + 1)  # section after this joint, true heading
 
-    def _trail_back(self, bend: Bend, path: Polyline, s4_heading: float) -> None:
+    def _trail_back(self, bend: Bend, path: Polyline) -> None:
         """Follow-the-leader backwards: the middle, section 1 and section 0 each aim from the
         path point one length behind their front joint's true position."""
         c = self.robot
@@ -830,22 +888,13 @@ class ScriptedController:
             self.clamp("both")
             for bend in self.route.bends:
                 goal = self.required_roll(bend)
-                if goal is not None:
+                if not self._roll_ok(goal):
+                    # roll close to the bend: away from the open start port, where a few
+                    # millimetres of slip per swap (vertical pipes) would otherwise add up
+                    near = bend.s_entry - c.roll_clearance
+                    if self.tip_s < near:
+                        self.drive_to(near)
                     self.roll_to(goal)
-                if bend.kind == "tee" and not bend.straight_on:
-                    e = self._e(bend.diameter)
-                    a_stop = c.exit_offset - c.turn_radius - 0.01
-                    tip_a = lambda: self.turn_coords(bend, self.tip())[0]  # noqa: E731
-                    self._move(f"approach tee {bend.element}")
-                    self.watch(tip_a)
-                    while tip_a() < a_stop:
-                        left = a_stop - tip_a()
-                        self.wheels = np.full(6, c.drive_speed if left > c.slow_distance
-                                              else c.slow_speed)
-                        self.tick()
-                    self.wheels = np.zeros(6)
-                    self.watch(None)
-                    del e
                 self.steer(bend)
             self.drive_to(self.route.line.length - c.end_margin)
             self._move("stop")

@@ -1,0 +1,173 @@
+"""``piratenav/BackTurn-v0``: leave the bend the robot is already in (§6.3, §5.3.1).
+
+Scenario (§5.3.1): a corner in 25% of episodes, otherwise a tee split evenly between longitudinal
+and transversal placements; random start direction and 50% wide start pipe (§5.3). The exit is
+the bend's turn (a corner's outlet, a transversal tee's run outlet drawn at random, a
+longitudinal tee's branch). The robot starts *inside the bend*: bent along the turn's path
+(:class:`~piratenav.envs.scenarios.PathStart`) with its front tip ``tip_past_arc`` (drawn
+uniformly) past the end of the arc, the back still in the entry pipe, the joints holding that
+shape; it is not clamped yet.
+
+Success (terminates): the rear tip is ``exit_margin`` past the bend's outlet port, i.e. the whole
+robot is out of the bend. Reward (no formula in the thesis; eq. 4.2's progress and end terms and
+eq. 4.1's clamping term): ``progress`` = 1000·(D_{t−1} − D_t) with D the rear tip's distance to
+that point along the exit axis, ``clamp`` = −‖p0 − p2‖⁴, ``end`` = +5000 on success.
+``forced_clamp`` switches §6.3's forced clamping (the clamp joint velocity-driven) on or off.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from piratenav.envs import rewards
+from piratenav.envs.base import DriveTask, Episode, Evaluation, PirateEnv
+from piratenav.envs.config import DriveActionSpace, DriveConfig
+from piratenav.envs.scenarios import (
+    BEND_PRESETS,
+    NetworkSpec,
+    PathStart,
+    draw_bend,
+    draw_direction,
+    first_bend,
+    travel_in,
+    turn_path,
+)
+from piratenav.errors import InputError
+from piratenav.pipes.goals import outlets
+from piratenav.pipes.network import PipeNetwork
+from piratenav.sim.sensors import SensorReading
+
+#: Straights on the exit outlet: the whole robot (~0.54 m) plus margins fits past the bend.
+EXIT_LEAD_OUT = 5
+
+
+class BackTurnConfig(DriveConfig):
+    """BackTurn options (defaults: §5.3, §5.3.1, §6.3)."""
+
+    action_space: DriveActionSpace = "12"
+    #: §5.3.1: 75% tees, 25% corners; tees 50/50 longitudinal/transversal.
+    p_tee: float = Field(default=0.75, ge=0.0, le=1.0)
+    p_transversal: float = Field(default=0.5, ge=0.0, le=1.0)
+    static: str | None = None
+    lead_in: int = Field(default=3, ge=3, le=20)
+    #: The front tip starts this far (m) past the end of the turn's arc, drawn from [min, max].
+    tip_past_arc: tuple[float, float] = (0.2, 0.3)
+    #: Success when the rear tip is this far (m) past the bend's outlet port.
+    exit_margin: float = Field(default=0.02, ge=0.0, le=0.3)
+
+    @model_validator(mode="after")
+    def _check(self) -> BackTurnConfig:
+        if self.static is not None and self.static not in BEND_PRESETS:
+            raise InputError("static", f"must be None or one of {', '.join(BEND_PRESETS)}; "
+                                       f"got {self.static!r}")
+        lo, hi = self.tip_past_arc
+        if not 0.05 <= lo <= hi <= 0.4:
+            raise ValueError("tip_past_arc: need 0.05 <= min <= max <= 0.4 m")
+        return self
+
+
+@dataclass(frozen=True)
+class ExitGoal:
+    """The bend to leave: its outlet port's position and the exit direction."""
+
+    bend: int
+    port: int
+    point: np.ndarray
+    axis: np.ndarray
+
+
+def exit_port(network: PipeNetwork, bend: int, rng: np.random.Generator | None = None) -> int:
+    """The turning outlet of ``bend``: a corner's, a longitudinal tee's branch, a transversal
+    tee's run outlet (random with ``rng``, else the first)."""
+    ports = outlets(network, bend)
+    axis = travel_in(network, bend)
+    turning = [p for p in ports if abs(float(np.dot(network.elements[bend].ports[p].dir, axis)))
+               < 0.5]
+    if rng is None or len(turning) == 1:
+        return turning[0]
+    return turning[int(rng.integers(len(turning)))]
+
+
+class BackTurnTask(DriveTask[BackTurnConfig, ExitGoal]):
+    """Get the whole robot out of the bend (see module doc)."""
+
+    name = "back_turn"
+    term_names = ("progress", "clamp", "end")
+
+    @staticmethod
+    def goal_for(network: PipeNetwork, bend: int, port: int | None = None) -> ExitGoal:
+        """Leave ``bend`` through outlet ``port`` (default: its turning outlet)."""
+        port = exit_port(network, bend) if port is None else port
+        p = network.elements[bend].ports[port]
+        return ExitGoal(bend, port, p.pos, p.dir)
+
+    def remaining(self) -> float:
+        g = self.goal
+        assert g is not None
+        return self.config.exit_margin - float(np.dot(self.rear() - g.point, g.axis))
+
+    def on_attach(self) -> None:
+        self._previous = self.remaining()
+
+    def measures(self, reading: SensorReading) -> dict[str, float]:
+        return {"distance_to_exit": self.remaining()}
+
+    def evaluate(self, reading: SensorReading) -> Evaluation:
+        w = self.config.rewards
+        d = self.remaining()
+        travelled = self.track(reading)
+        failure = self.failure()
+        success = not failure and d <= 0.0
+        terms = {"progress": rewards.progress(self._previous, d, w.progress),
+                 "clamp": self.clamp_term(reading),
+                 "end": rewards.end_reward(success, False, w.end)}
+        self._previous = d
+        return Evaluation(terms, success or bool(failure), success, False, travelled, failure,
+                          {"distance_to_exit": d})
+
+
+class BackTurnEnv(PirateEnv[BackTurnConfig]):
+    """``piratenav/BackTurn-v0`` (see :mod:`piratenav.envs.back_turn`)."""
+
+    config_type = BackTurnConfig
+    task_type = BackTurnTask
+
+    def sample_spec(self, rng: np.random.Generator) -> NetworkSpec:
+        c = self.config
+        exit_first = bool(rng.random() < 0.5)
+        outs = (EXIT_LEAD_OUT, EXIT_LEAD_OUT)
+        if c.static is not None:
+            return NetworkSpec(lead_in=c.lead_in, lead_out=outs, static=c.static,
+                               nominal_diameter=c.nominal_diameter,
+                               element_length=c.element_length)
+        direction = draw_direction(c.start_orientation, rng)
+        wide = bool(rng.random() < c.p_wide_start)
+        bend, rotation, tee = draw_bend(rng, c.p_tee, c.p_transversal)
+        if bend == "tee" and tee == "transversal":
+            # both run outlets turn: a long lead-out on the one drawn, one straight on the other
+            outs = (EXIT_LEAD_OUT, 1) if exit_first else (1, EXIT_LEAD_OUT)
+        elif bend == "tee":
+            outs = (1, EXIT_LEAD_OUT)  # longitudinal: straight on (port 1), branch (port 2)
+        return NetworkSpec(direction, wide, c.lead_in, bend, rotation, tee, outs, False,
+                           c.nominal_diameter, c.element_length)
+
+    def sample_episode(self, network: PipeNetwork, spec: NetworkSpec,
+                       rng: np.random.Generator) -> Episode:
+        c = self.config
+        bend = first_bend(network)
+        assert bend is not None
+        ports = outlets(network, bend)
+        if spec.static is None and network.elements[bend].kind == "tee" \
+                and network.elements[bend].orientation == "transversal":
+            port = ports[0] if spec.lead_out[0] > spec.lead_out[1] else ports[1]
+        else:
+            port = exit_port(network, bend, rng)
+        path = turn_path(network, bend, port)
+        tip = 0.5 * np.pi * path.radius + float(rng.uniform(*c.tip_past_arc))
+        start = PathStart(bend, port, tip, path.radius)
+        kind = network.elements[bend].kind
+        return Episode(start, self.task.goal_for(network, bend, port),
+                       {"bend": bend, "exit_port": port, "bend_kind": kind})

@@ -1,0 +1,163 @@
+"""``piratenav/Rotate-v0``: roll the robot to a setpoint inside the pipe (§4.2, §6.5).
+
+Scenario: ``lead_in`` straights and a corner or tee ahead (§5.3's start pipe: random direction,
+50% wide). The roll goal θ_g (§4.2) is, with ``goal_mode="bend"``, the orientation of the bend's
+(randomly drawn) turning outlet relative to the pipe — the roll that puts the bending plane in the
+turn's plane with the apex wheels on the inner wall; with ``"uniform"`` a uniform angle. The robot
+starts clamped 0.4 m into the lead-in (roll joint), rolled 2·tolerance … π away from the goal (either way).
+
+Observation: ``state`` adds θ (front roll, the §4.2 "relative rotation on the Z axis of the front
+of the robot with respect to the pipe"), the back half's roll and the clamping distances;
+``goal`` is θ_g. Reward (eq. 4.1): ``clamp`` = −‖p0 − p2‖⁴, ``angle`` = −4·|θ − θ_g|.
+Success (terminates): |θ − θ_g| < ``tolerance_deg`` (5°, §4.2) — the front only, as in the thesis,
+or both halves with ``success_halves="both"``. Actions (§4.2): ``6`` joint setpoints, or ``5+1``:
+``bend_1`` velocity-driven (forced clamping, §6.5) and five setpoints; wheels held at 0.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from pydantic import Field
+
+from piratenav.envs import rewards
+from piratenav.envs.actions import ActionMap, rotate_action_map
+from piratenav.envs.base import Episode, Evaluation, PirateEnv, StateField, Task
+from piratenav.envs.config import EnvConfig
+from piratenav.envs.scenarios import (
+    NetworkSpec,
+    StraightStart,
+    draw_bend,
+    draw_direction,
+    first_bend,
+    turn_roll,
+)
+from piratenav.envs.back_turn import exit_port
+from piratenav.pipes.network import PipeNetwork
+from piratenav.robot import names as N
+from piratenav.sim.sensors import SensorReading, roll_angle
+
+
+#: The start: the roll joint at this arclength (m) of element 2 (0.4 m from the start port).
+START_S = 0.1
+
+
+class RotateConfig(EnvConfig):
+    """Rotate options (defaults: §4.2, §5.3, §6.5)."""
+
+    action_space: Literal["6", "5+1"] = "5+1"
+    max_episode_seconds: float = Field(default=20.0, gt=0.0, le=3600.0)
+    goal_mode: Literal["bend", "uniform"] = "bend"
+    #: §4.2: the subgoal is reached within 5°.
+    tolerance_deg: float = Field(default=5.0, gt=0.0, le=90.0)
+    success_halves: Literal["front", "both"] = "front"
+    p_tee: float = Field(default=0.5, ge=0.0, le=1.0)
+    p_transversal: float = Field(default=0.5, ge=0.0, le=1.0)
+    lead_in: int = Field(default=5, ge=5, le=20)
+
+    @property
+    def tolerance(self) -> float:
+        return math.radians(self.tolerance_deg)
+
+
+@dataclass(frozen=True)
+class RollGoal:
+    """The roll setpoint θ_g (rad, relative to the pipe's reference perpendicular, §4.2)."""
+
+    roll: float
+
+
+class RotateTask(Task[RotateConfig, RollGoal]):
+    """Roll to θ_g (see module doc)."""
+
+    name = "rotate"
+    term_names = ("clamp", "angle")
+
+    def make_action_map(self) -> ActionMap:
+        return rotate_action_map(self.config.action_space)
+
+    def extra_state_fields(self) -> list[StateField]:
+        return [
+            StateField("roll", 1, -math.pi, math.pi, "rad",
+                       "θ: roll of the front (camera up) about the pipe axis (§4.2)"),
+            StateField("roll_back", 1, -math.pi, math.pi, "rad",
+                       "roll of the back half (section 2's bending-plane normal)"),
+            StateField("clamp_distances", 2, 0.0, 0.5, "m",
+                       "§4.2 clamping distances ‖p0 − p2‖ (back) and ‖p3 − p5‖ (front)"),
+        ]
+
+    def goal_fields(self) -> list[StateField]:
+        return [StateField("goal_roll", 1, -math.pi, math.pi, "rad", "θ_g, the roll setpoint")]
+
+    @staticmethod
+    def goal_for(roll: float) -> RollGoal:
+        return RollGoal(rewards.wrap_angle(roll))
+
+    def back_roll(self, reading: SensorReading) -> float:
+        w = self._world
+        z = w.data.xmat[w.bodies[N.SECTIONS[2]]].reshape(3, 3)[:, 2]
+        return roll_angle(reading.front.axis, z)
+
+    def extra_state(self, reading: SensorReading) -> list[np.ndarray]:
+        return [np.array([reading.front.roll, self.back_roll(reading),
+                          reading.clamp_back, reading.clamp_front])]
+
+    def goal_observation(self, reading: SensorReading) -> np.ndarray:
+        assert self.goal is not None
+        return np.array([self.goal.roll])
+
+    def errors(self, reading: SensorReading) -> tuple[float, float]:
+        assert self.goal is not None
+        g = self.goal.roll
+        return (abs(rewards.wrap_angle(reading.front.roll - g)),
+                abs(rewards.wrap_angle(self.back_roll(reading) - g)))
+
+    def measures(self, reading: SensorReading) -> dict[str, float]:
+        front, back = self.errors(reading)
+        return {"roll_error": front, "roll_error_back": back}
+
+    def evaluate(self, reading: SensorReading) -> Evaluation:
+        c, w = self.config, self.config.rewards
+        assert self.goal is not None
+        front, back = self.errors(reading)
+        travelled = self.track(reading)
+        failure = self.failure()
+        reached = front < c.tolerance and (c.success_halves == "front" or back < c.tolerance)
+        success = not failure and reached
+        terms = {"clamp": rewards.clamping(reading.wheel_positions[0], reading.wheel_positions[2],
+                                           w.clamp),
+                 "angle": rewards.roll_error(reading.front.roll, self.goal.roll, w.angle)}
+        return Evaluation(terms, success or bool(failure), success, False, travelled, failure,
+                          {"roll_error": front, "roll_error_back": back})
+
+
+class RotateEnv(PirateEnv[RotateConfig]):
+    """``piratenav/Rotate-v0`` (see :mod:`piratenav.envs.rotate`)."""
+
+    config_type = RotateConfig
+    task_type = RotateTask
+
+    def sample_spec(self, rng: np.random.Generator) -> NetworkSpec:
+        c = self.config
+        direction = draw_direction(c.start_orientation, rng)
+        wide = bool(rng.random() < c.p_wide_start)
+        bend, rotation, tee = draw_bend(rng, c.p_tee, c.p_transversal)
+        return NetworkSpec(direction, wide, c.lead_in, bend, rotation, tee, (1, 1), False,
+                           c.nominal_diameter, c.element_length)
+
+    def sample_episode(self, network: PipeNetwork, spec: NetworkSpec,
+                       rng: np.random.Generator) -> Episode:
+        c = self.config
+        bend = first_bend(network)
+        assert bend is not None
+        port = exit_port(network, bend, rng)
+        uniform = float(rng.uniform(-np.pi, np.pi))
+        goal = turn_roll(network, bend, port) if c.goal_mode == "bend" else uniform
+        delta = float(rng.uniform(2.0 * c.tolerance, np.pi)) * (1.0 if rng.random() < 0.5 else -1.0)
+        # the roll joint 0.4 m in: the rear tip ~0.15 m inside the start port, the front short of
+        # the bend
+        start = StraightStart(2, START_S, rewards.wrap_angle(goal + delta))
+        return Episode(start, RotateTask.goal_for(goal), {"bend": bend, "goal_roll": goal})

@@ -1,0 +1,182 @@
+"""Tasks attached to a World + Sensors built outside any env (how a top-level policy runs a
+frozen sub-policy as an option), their terminations, and the action maps."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from piratenav.envs import (
+    BackTurnConfig,
+    BackTurnTask,
+    ClampDriveConfig,
+    ClampDriveTask,
+    EnterTurnConfig,
+    EnterTurnTask,
+    RotateConfig,
+    RotateTask,
+)
+from piratenav.envs.actions import drive_action_map, rotate_action_map
+from piratenav.envs.enter_turn import tip_ahead_of_roll
+from piratenav.envs.scenarios import (
+    PathStart,
+    StraightStart,
+    apply_start,
+    first_bend,
+    path_joints,
+    turn_path,
+)
+from piratenav.pipes.goals import outlets
+from piratenav.pipes.presets import preset
+from piratenav.sim.sensors import Sensors
+from piratenav.sim.world import build_world, health_check
+
+
+@pytest.fixture(scope="module")
+def tee_world():
+    world = build_world(preset("tee-horizontal", lead_in=4, lead_out=5))
+    return world, Sensors(world)
+
+
+def test_enter_turn_option_right_and_wrong_target(tee_world) -> None:
+    world, sensors = tee_world
+    net = world.network
+    bend = first_bend(net)
+    task = EnterTurnTask(EnterTurnConfig(goal="binary"))
+    goal = task.goal_for(net, bend, goal="left")
+    assert goal.binary == "left"
+    arc_past = lambda r: 0.5 * math.pi * r + 0.225 - r  # noqa: E731  front tip on the target
+    for port, success in ((goal.port, True), (next(p for p in outlets(net, bend) if p != goal.port),
+                                               False)):
+        path = turn_path(net, bend, port)
+        apply_start(world, PathStart(bend, port, arc_past(path.radius), path.radius))
+        task.attach(world, sensors, goal)
+        reading = sensors.read()
+        obs = task.observe(reading)
+        assert task.observation_space.contains(obs)
+        assert obs["goal"][0] == pytest.approx(-math.pi / 2)
+        ev = task.evaluate(reading)
+        assert ev.terminated and ev.success is success and ev.wrong_target is (not success)
+        assert ev.terms["end"] == (5000.0 if success else -5000.0)
+        assert ev.reward == pytest.approx(sum(ev.terms.values()))
+
+
+def test_enter_turn_goal_none_accepts_either_outlet(tee_world) -> None:
+    world, sensors = tee_world
+    net = world.network
+    bend = first_bend(net)
+    task = EnterTurnTask(EnterTurnConfig(goal="none"))
+    assert "goal" not in task.observation_space.spaces
+    ports = outlets(net, bend)
+    path = turn_path(net, bend, ports[1])
+    apply_start(world, PathStart(bend, ports[1], 0.5 * math.pi * path.radius + 0.225 - path.radius,
+                                 path.radius))
+    task.attach(world, sensors, task.goal_for(net, bend, port=ports[0]))
+    ev = task.evaluate(sensors.read())
+    assert ev.success and not ev.wrong_target
+
+
+def test_option_runs_steps_on_a_running_world(tee_world) -> None:
+    world, sensors = tee_world
+    net = world.network
+    task = EnterTurnTask(EnterTurnConfig(goal="directional", action_space="12"))
+    world.reset_robot(roll=0.3)
+    task.attach(world, sensors, task.goal_for(net, first_bend(net), goal=3))  # +y
+    reading = sensors.read()
+    t0 = world.data.time
+    for _ in range(5):
+        task.apply(np.ones(12, np.float32))
+        world.step(n=task.config.substeps)
+        reading = sensors.read()
+        ev = task.evaluate(reading)
+    assert world.data.time == pytest.approx(t0 + 5 * 0.05)
+    assert ev.distance > 0.0  # drove forward
+    assert not ev.terminated
+    np.testing.assert_array_equal(task.observe(reading)["state"][27:39], np.ones(12))
+
+
+def test_clamp_drive_success_at_the_segment_end() -> None:
+    net = preset("straight", lead_in=4, lead_out=4)
+    world = build_world(net)
+    sensors = Sensors(world)
+    task = ClampDriveTask(ClampDriveConfig())
+    goal = task.goal_for(net)
+    last = max(e.index for e in net.elements)
+    length = net.elements[last].length
+    s = length - tip_ahead_of_roll(world.robot, world.diameter) - 0.005
+    for start, success in ((StraightStart(None, 0.0, 0.0), False), (StraightStart(last, s, 0.0), True)):
+        apply_start(world, start)
+        task.attach(world, sensors, goal)
+        ev = task.evaluate(sensors.read())
+        assert ev.success is success and ev.terminated is success
+        assert (ev.terms["end"] > 0) is success
+
+
+def test_back_turn_success_once_out_of_the_bend() -> None:
+    world = build_world(preset("corner", lead_in=3, lead_out=6))
+    sensors = Sensors(world)
+    net = world.network
+    bend = first_bend(net)
+    task = BackTurnTask(BackTurnConfig())
+    goal = task.goal_for(net, bend)
+    path = turn_path(net, bend, goal.port)
+    arc = 0.5 * math.pi * path.radius
+    for tip, success in ((arc + 0.25, False), (arc + 0.62, True)):
+        apply_start(world, PathStart(bend, goal.port, tip, path.radius))
+        task.attach(world, sensors, goal)
+        assert task.evaluate(sensors.read()).success is success
+
+
+def test_rotate_success_within_tolerance() -> None:
+    world = build_world(preset("corner", lead_in=5, lead_out=1))
+    sensors = Sensors(world)
+    task = RotateTask(RotateConfig())
+    for roll, success in ((1.0, True), (1.0 + math.radians(4.0), True), (1.0 + math.radians(8), False)):
+        apply_start(world, StraightStart(2, 0.1, roll))
+        task.attach(world, sensors, task.goal_for(1.0))
+        ev = task.evaluate(sensors.read())
+        assert ev.success is success
+        assert ev.terms["angle"] == pytest.approx(-4.0 * abs(roll - 1.0), abs=1e-6)
+
+
+@pytest.mark.parametrize("name", ["corner", "tee-horizontal", "tee-longitudinal", "tee-downwards"])
+def test_bent_placement_matches_the_model(name: str) -> None:
+    """The wheels land where the path says (checks the kinematics' sign conventions)."""
+    world = build_world(preset(name, lead_in=3, lead_out=5))
+    net = world.network
+    bend = first_bend(net)
+    for port in outlets(net, bend):
+        path = turn_path(net, bend, port)
+        tip = 0.5 * math.pi * path.radius + 0.25
+        pts, _, _ = path_joints(world.robot, path, tip)
+        apply_start(world, PathStart(bend, port, tip, path.radius))
+        np.testing.assert_allclose(world.wheel_positions(), pts[:6], atol=1e-6)
+        assert health_check(world) == []
+
+
+def test_drive_action_maps(tee_world) -> None:
+    world, _ = tee_world
+    world.reset_robot()
+    speed, vmax = world.robot.wheel_max_speed, world.robot.clamp_max_speed
+    base = np.zeros(9)
+    base[6:9] = [-0.5, -0.5, 0.25]
+    nine = drive_action_map("9").ctrl(base, world)
+    np.testing.assert_allclose(nine[6:12], [0.5 * speed, 0.5 * speed, 0.25 * speed, 0, 0, 0])
+    assert nine[12] == pytest.approx(0.5 * vmax) and nine[13] == 0.0
+    back = drive_action_map("9-backward").ctrl(base, world)
+    np.testing.assert_allclose(back[6:9], [-0.5 * speed, -0.5 * speed, -0.25 * speed])
+    ten = np.append(base, -0.1)
+    np.testing.assert_allclose(drive_action_map("10").ctrl(ten, world)[6:9], back[6:9])
+    twelve = drive_action_map("12").ctrl(np.r_[np.zeros(6), -np.ones(6)], world)
+    np.testing.assert_allclose(twelve[6:12], speed)
+    off = drive_action_map("9", forced_clamp=False).ctrl(np.r_[0.5, np.zeros(8)], world)
+    assert off[0] == pytest.approx(0.5 * world.robot.bend_range) and off[12] == 0.0
+    front = drive_action_map("9", clamp_joint="bend_4").ctrl(np.r_[1.0, np.zeros(8)], world)
+    assert front[13] == pytest.approx(vmax) and front[12] == 0.0
+    rot6 = rotate_action_map("6").ctrl(np.r_[0, 0, 1.0, 0, 0, 0], world)
+    assert rot6[2] == pytest.approx(math.pi) and not rot6[6:].any()
+    assert rotate_action_map("5+1").layout[0] == "bend_1_velocity"
+    with pytest.raises(ValueError):
+        drive_action_map("9").ctrl(np.zeros(12), world)

@@ -1,0 +1,124 @@
+"""The scripted baseline controller (thesis §3.5's manual moves, §4.2's roll): geometry helpers,
+route/goal handling, and short end-to-end runs."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from piratenav.errors import InputError
+from piratenav.pipes.presets import preset
+from piratenav.robot import RobotConfig, clamp_pose
+from piratenav.robot import names as N
+from piratenav.robot.scripted import (
+    Polyline,
+    plan_scripted_route,
+    posture,
+    roll_angle,
+    roll_of,
+    route_line,
+    run_scripted,
+    turn_path,
+)
+from piratenav.sim import build_world
+
+
+def test_standard_posture_is_the_model_clamp_pose() -> None:
+    cfg = RobotConfig()
+    d = 0.1
+    e = d / 2 - cfg.wheel_radius
+    ours = posture(cfg, e, -e, "both")
+    theirs = clamp_pose(cfg, d)
+    for k, j in enumerate(N.JOINTS):
+        assert ours.get(k, 0.0) == pytest.approx(theirs[j], abs=1e-9)
+
+
+def test_turn_path_runs_along_the_outer_wall_then_the_exit_axis() -> None:
+    e, r = 0.025, 0.06
+    path = turn_path(e, r, 0.0)
+    assert np.allclose(path.points[0], [-r - 1.5, -e])
+    assert np.allclose(path.points[-1], [0.0, -e + r + 1.5])
+    # the arc is tangent-continuous: no sample step longer than the sampling
+    steps = np.linalg.norm(np.diff(path.points, axis=0), axis=1)
+    assert steps.max() < 0.0021
+    # a chord ahead lies on the path at the requested distance
+    p = np.array([-0.1, -e])
+    q = path.chord(p, 0.09)
+    assert np.linalg.norm(q - p) == pytest.approx(0.09, abs=1e-6)
+    assert np.min(np.linalg.norm(path.points - q, axis=1)) < 1e-3
+
+
+def test_polyline_projection_respects_its_window() -> None:
+    line = Polyline(np.stack([np.linspace(0, 1, 101), np.zeros(101)], axis=1))
+    assert line.project(np.array([0.5, 0.3])) == pytest.approx(0.5)
+    assert line.project(np.array([0.5, 0.0]), lo=0.7, hi=0.9) == pytest.approx(0.7)
+
+
+@pytest.mark.parametrize("roll", [0.0, 1.0, -2.5])
+def test_roll_angle_matches_the_placement_convention(roll: float) -> None:
+    world = build_world(preset("straight"), roll=roll)
+    y = world.data.xmat[world.bodies[N.SECTIONS[2]]].reshape(3, 3)[:, 1]
+    assert roll_angle(world.placement.axis, y) == pytest.approx(roll, abs=1e-6)
+    assert roll_of(world.placement.axis, world.placement.up) == pytest.approx(roll, abs=1e-9)
+
+
+def test_goals_pick_the_outlet_and_the_last_straight_down_it() -> None:
+    net = preset("tee-horizontal")
+    left = plan_scripted_route(net, "left")
+    right = plan_scripted_route(net, "right")
+    assert left[2] == {4: 1} and right[2] == {4: 0}
+    assert left[1] == 12 and right[1] == 8
+    assert left[0][-1] == 12 and 4 in left[0]
+    # the natural route of the longitudinal tee is its branch
+    order, target, outlets = plan_scripted_route(preset("tee-longitudinal"))
+    assert outlets == {4: 2} and target == preset("tee-longitudinal").last_straight
+    line = route_line(net, left[0])
+    assert [b.element for b in line.bends] == [4]
+    assert line.line.length == pytest.approx(4 * 0.15 + 0.15 + 0.15 + 4 * 0.15, abs=0.01)
+
+
+@pytest.mark.parametrize("goal", ["up", 4, 7, True, 2.5])
+def test_a_bad_goal_raises_input_error(goal: object) -> None:
+    with pytest.raises(InputError, match="goal"):
+        run_scripted(preset("tee-horizontal"), goal=goal)  # type: ignore[arg-type]
+
+
+def test_a_goal_without_a_bend_raises_input_error() -> None:
+    with pytest.raises(InputError, match="goal"):
+        run_scripted(preset("straight"), goal="left")
+    with pytest.raises(InputError, match="target"):
+        run_scripted(preset("tee-horizontal"), goal="left", target=8)
+
+
+def test_straight_succeeds_quickly() -> None:
+    r = run_scripted(preset("straight"), seed=0)
+    assert r.success and r.reason == "reached target"
+    assert r.sim_time < 15.0
+    assert r.distance > 0.6
+    assert r.elements_visited[-1] == 7
+
+
+def test_a_corner_run_is_deterministic_and_frames_are_delivered() -> None:
+    frames: list[float] = []
+    a = run_scripted(preset("corner", rotation=1), seed=3,
+                     on_frame=lambda w: frames.append(w.data.time), frame_every=10)
+    b = run_scripted(preset("corner", rotation=1), seed=3)
+    assert (a.success, a.reason, a.sim_time, a.distance) == \
+        (b.success, b.reason, b.sim_time, b.distance)
+    assert a.moves == b.moves
+    assert a.success, a.to_dict()
+    assert frames and np.allclose(np.diff(frames), 0.1)
+    assert math.isclose(a.start_roll, b.start_roll)
+
+
+def test_a_tee_is_entered_into_the_requested_branch() -> None:
+    r = run_scripted(preset("tee-horizontal"), goal="right", seed=0)
+    assert r.success, r.to_dict()
+    assert r.target == 8 and 5 in r.elements_visited and 9 not in r.elements_visited
+
+
+def test_a_short_time_limit_ends_in_timeout() -> None:
+    r = run_scripted(preset("straight"), seed=1, max_sim_time=1.0)
+    assert not r.success and r.reason == "timeout"
