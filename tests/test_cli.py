@@ -76,10 +76,11 @@ def test_malformed_file_keeps_existing_output(tmp_path: Path) -> None:
 
 def test_demo_writes_its_outputs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "demo"
-    assert main(["demo", "--out", str(out), "--segments", "3"]) == 0
+    assert main(["demo", "--out", str(out), "--segments", "1", "--seed", "2", "--no-video"]) == 0
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
-    assert summary["elements"] > 3
-    for name in ("network.json", "network.png", "graph.png", "network.stl"):
+    assert summary["elements"] > 3 and summary["success"] is True
+    assert summary["elements_visited"] >= 3 and summary["distance"] > 0.5
+    for name in ("network.json", "network.png", "graph.png", "network.stl", "summary.json"):
         assert (out / name).exists()
 
 

@@ -149,18 +149,47 @@ def _cmd_show(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
+    """A seeded random network, its route (§5.2), and the best controller available driving it:
+    today the scripted moves everywhere (no trained sub-policy ships yet)."""
     from piratenav.pipes.planning import plan_route
+    from piratenav.robot.scripted import run_scripted
+    from piratenav.sim.camera import DepthCamera
+    from piratenav.sim.render import FrameRecorder, check_video_path
 
     out = Path(args.out)
+    video = out / "demo.mp4"
+    check_video_path(video)
+    if args.segments is None:
+        args.segments = 3
     net = network_from_args(args)
     route = plan_route(net)
     net.save(out / "network.json")
     _write_pictures(net, out / "network.png", out / "network.stl", out / "graph.png",
                     waypoints=[w.index for w in route.waypoints])
-    summary = {"out": str(out), "seed": args.seed, **net.summary(),
-               "route_to": route.target, "route_waypoints": len(route.waypoints)}
+    recorder: dict[str, Any] = {}
+
+    def on_frame(world: Any) -> None:
+        if "rec" not in recorder:
+            recorder["rec"] = FrameRecorder(world, width=320, height=240)
+            recorder["cam"] = DepthCamera(world.network)
+        recorder["rec"].capture(recorder["cam"].render_rgb(*world.camera_pose()))
+
+    result = run_scripted(net, seed=args.seed, on_frame=None if args.no_video else on_frame,
+                          frame_every=20)
+    if "rec" in recorder:
+        recorder["rec"].save(video, fps=10)
+        recorder["rec"].close()
+    summary = {
+        "out": str(out), "seed": args.seed, "controller": "scripted", **net.summary(),
+        "route_to": route.target, "route_elements": len(route.elements),
+        "success": result.success, "reason": result.reason,
+        "sim_time": round(result.sim_time, 2), "distance": round(result.distance, 3),
+        "elements_visited": len(result.elements_visited),
+        "video": None if args.no_video else str(video),
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
     print(json.dumps(summary))
-    return 0
+    return 0 if result.success else 1
 
 
 def _cmd_scripted(args: argparse.Namespace) -> int:
@@ -243,9 +272,10 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     demo = sub.add_parser("demo", help="the main job on its defaults: a random network, its "
-                                       "JSON, pictures, STL and planned route")
+                                       "route, and the robot driving it, with a video")
     add_network_options(demo)
     demo.add_argument("--out", default="runs/demo", help="output folder (default runs/demo)")
+    demo.add_argument("--no-video", action="store_true", help="skip the video (faster)")
     demo.set_defaults(func=_cmd_demo)
 
     net = sub.add_parser("network", help="generate, plan through and draw pipe networks")

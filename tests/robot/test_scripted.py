@@ -13,6 +13,8 @@ from piratenav.pipes.presets import preset
 from piratenav.robot import RobotConfig, clamp_pose
 from piratenav.robot import names as N
 from piratenav.robot.scripted import (
+    ScriptedConfig,
+    ScriptedController,
     Polyline,
     plan_scripted_route,
     posture,
@@ -22,7 +24,7 @@ from piratenav.robot.scripted import (
     run_scripted,
     turn_path,
 )
-from piratenav.sim import build_world
+from piratenav.sim import build_world, health_check
 
 
 def test_standard_posture_is_the_model_clamp_pose() -> None:
@@ -122,3 +124,34 @@ def test_a_tee_is_entered_into_the_requested_branch() -> None:
 def test_a_short_time_limit_ends_in_timeout() -> None:
     r = run_scripted(preset("straight"), seed=1, max_sim_time=1.0)
     assert not r.success and r.reason == "timeout"
+
+
+def test_primitives_drive_both_ways_and_unclamp_a_half() -> None:
+    net = preset("straight")
+    order, _, _ = plan_scripted_route(net)
+    world = build_world(net)
+    ctl = ScriptedController(world, route_line(net, order))
+    ctl.wait(0.3)
+    ctl.clamp("both")
+    s0 = ctl.tip_s
+    ctl.drive(5.0, until=lambda: ctl.tip_s > s0 + 0.08)
+    s1 = ctl.tip_s
+    ctl.drive(-5.0, until=lambda: ctl.tip_s < s1 - 0.04)
+    assert s1 - ctl.tip_s >= 0.04
+    ctl.drive(5.0, until=lambda: ctl.tip_s > s1, wheels=[0, 1, 2])  # the back wheels alone
+    ctl.unclamp("back")
+    ctl.wait(0.3)
+    forces, sides = world.wheel_contact_forces(), world.wheel_contact_sides()
+    # the back apex wheel left wall B (it rests on wall A with its weight); the front holds
+    assert abs(world.joint_angles()[0]) < 0.05 and sides[1] != 1.0 and forces[1] < 5.0
+    assert min(forces[3:]) > 5.0 and list(sides[3:]) == [-1.0, 1.0, -1.0]
+    assert health_check(world) == []
+
+
+def test_bad_settings_raise_input_error() -> None:
+    with pytest.raises(InputError, match="scripted.push_speed"):
+        ScriptedConfig(push_speed=0.0)
+    with pytest.raises(InputError, match="frame_every"):
+        run_scripted(preset("straight"), frame_every=0)
+    with pytest.raises(InputError, match="max_sim_time"):
+        run_scripted(preset("straight"), max_sim_time=-1.0)

@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Callable, Iterable, Literal, Sequence
 
 import mujoco
@@ -47,6 +47,12 @@ from piratenav.pipes.planning import plan_route
 from piratenav.robot import names as N
 from piratenav.robot.model import RobotConfig
 from piratenav.sim.world import World, build_world, health_check
+
+__all__ = [
+    "Bend", "Polyline", "RouteLine", "ScriptedConfig", "ScriptedController", "ScriptedResult",
+    "plan_scripted_route", "posture", "roll_angle", "roll_of", "route_line", "run_scripted",
+    "turn_path",
+]
 
 Half = Literal["back", "front", "both"]
 FrameCallback = Callable[[World], None]
@@ -113,6 +119,20 @@ class ScriptedConfig:
     #: Corners: put the apex wheels on the inner wall (True) or take whichever of the two
     #: in-plane rolls is nearer (False).
     corner_apex_inner: bool = False
+
+    def __post_init__(self) -> None:
+        may_be_zero = {"brake_gain", "integral_gain", "integral_limit", "exit_offset",
+                       "wall_gap", "end_margin"}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name == "corner_apex_inner":
+                continue
+            ok = isinstance(value, (int, float)) and not isinstance(value, bool) and \
+                math.isfinite(value) and (value >= 0.0 if f.name in may_be_zero else value > 0.0)
+            if not ok:
+                raise InputError(f"scripted.{f.name}", f"must be a "
+                                 f"{'non-negative' if f.name in may_be_zero else 'positive'} "
+                                 f"number, got {value!r}")
 
 
 @dataclass
@@ -1010,6 +1030,13 @@ def run_scripted(network: PipeNetwork, *, goal: Goal | str | None = None, target
     control steps (0.01 s each). ``max_sim_time`` defaults to 60 s plus 60 s per bend.
     """
     t_wall = time.perf_counter()
+    if isinstance(frame_every, bool) or not isinstance(frame_every, (int, np.integer)) \
+            or frame_every < 1:
+        raise InputError("frame_every", f"must be a positive integer, got {frame_every!r}")
+    if max_sim_time is not None and not (isinstance(max_sim_time, (int, float))
+                                         and math.isfinite(max_sim_time) and max_sim_time > 0):
+        raise InputError("max_sim_time", f"must be a positive number of seconds, got "
+                         f"{max_sim_time!r}")
     order, tgt, outlets = plan_scripted_route(network, goal, target)
     rng = np.random.default_rng(seed)
     roll = float(rng.uniform(-math.pi, math.pi)) if start_roll is None else float(start_roll)
