@@ -60,8 +60,8 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--id", action="append", dest="ids", choices=list(piratenav.ENV_IDS))
     args = parser.parse_args()
-    out: dict[str, object] = {"machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
-                              "steps": args.steps, "seed": args.seed}
+    machine = f"{platform.machine()} {platform.processor() or ''}".strip()
+    out: dict[str, object] = {"machine": machine, "steps": args.steps, "seed": args.seed}
     for env_id in args.ids or list(piratenav.ENV_IDS):
         out[env_id] = bench(env_id, args.steps, args.seed)
     print(json.dumps(out))

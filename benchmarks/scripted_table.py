@@ -90,20 +90,22 @@ def write_markdown(data: dict[str, object], path: Path) -> None:
         "The operator's manual moves (thesis §3.5, §4.2) scripted in `piratenav.robot.scripted`,",
         "from the start port to the far end of the target straight. Random start roll per seed;",
         "even seeds nominal 0.1 m pipe, odd seeds the 1.2× wide pipe (`reducer`: odd = wide→narrow).",
+        "`corner-r`: `preset('corner', rotation=r)`; `tee-…:left/right`: the binary goal of",
+        "`pipes.goals` at the tee; `tee-longitudinal`: its natural route, into the branch.",
         "",
         f"Reproduce: `{data['command']}`  ",
         f"Machine: {data['machine']}  ",
         f"MuJoCo {data['mujoco']}; total wall time of the runs {data['wall_time_total']} s.",
         "",
-        "| case | runs | successes | rate | narrow | wide | mean sim time (s) | reasons |",
-        "|---|---|---|---|---|---|---|---|",
+        "| case | runs | successes | rate | narrow | wide | mean sim time (s) | wall (s) | reasons |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for name, c in cases.items():
         reasons = ", ".join(f"{k} {v}" for k, v in sorted(c["reasons"].items()))
         lines.append(
             f"| {name} | {c['runs']} | {c['successes']} | {c['rate']:.0%} | "
             f"{c['narrow'][0]}/{c['narrow'][1]} | {c['wide'][0]}/{c['wide'][1]} | "
-            f"{c['mean_sim_time']} | {reasons} |")
+            f"{c['mean_sim_time']} | {c['wall_time']} | {reasons} |")
     atomic_write_text(path, "\n".join(lines) + "\n")
 
 
@@ -113,6 +115,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "scripted.json")
     ap.add_argument("--force", action="store_true", help="rerun cases already in the JSON")
+    ap.add_argument("--markdown-only", action="store_true",
+                    help="only rewrite the markdown from the JSON")
     args = ap.parse_args(argv)
     names = args.cases or list(CASES)
     bad = [n for n in names if n not in CASES]
@@ -125,6 +129,9 @@ def main(argv: list[str] | None = None) -> int:
         data = json.loads(args.out.read_text())
     cases = data.setdefault("cases", {})
     assert isinstance(cases, dict)
+    if args.markdown_only:
+        write_markdown(data, args.out.with_suffix(".md"))
+        return 0
     for name in names:
         if name in cases and cases[name]["runs"] >= args.seeds and not args.force:
             print(f"{name}: already done ({cases[name]['successes']}/{cases[name]['runs']})")

@@ -106,7 +106,8 @@ def test_clamp_drive_success_at_the_segment_end() -> None:
     last = max(e.index for e in net.elements)
     length = net.elements[last].length
     s = length - tip_ahead_of_roll(world.robot, world.diameter) - 0.005
-    for start, success in ((StraightStart(None, 0.0, 0.0), False), (StraightStart(last, s, 0.0), True)):
+    starts = ((StraightStart(None, 0.0, 0.0), False), (StraightStart(last, s, 0.0), True))
+    for start, success in starts:
         apply_start(world, start)
         task.attach(world, sensors, goal)
         ev = task.evaluate(sensors.read())
@@ -133,7 +134,8 @@ def test_rotate_success_within_tolerance() -> None:
     world = build_world(preset("corner", lead_in=5, lead_out=1))
     sensors = Sensors(world)
     task = RotateTask(RotateConfig())
-    for roll, success in ((1.0, True), (1.0 + math.radians(4.0), True), (1.0 + math.radians(8), False)):
+    cases = ((1.0, True), (1.0 + math.radians(4.0), True), (1.0 + math.radians(8), False))
+    for roll, success in cases:
         apply_start(world, StraightStart(2, 0.1, roll))
         task.attach(world, sensors, task.goal_for(1.0))
         ev = task.evaluate(sensors.read())

@@ -19,9 +19,9 @@ key        dtype, shape           meaning
 
 ``state`` fields, in order (every value clipped to its bounds):
 
-======================= ===== ============ ======= ==================================================
+======================= ===== ============ ======= ========================================
 field                   size  bounds       unit    meaning
-======================= ===== ============ ======= ==================================================
+======================= ===== ============ ======= ========================================
 ``joint_angles``        6     [−π, π]      rad     bend_1, bend_2, roll, bend_3, bend_4, bend_5
 ``module_orientations`` 21    [−π, π]      rad     Euler XYZ (world) of sections 0–6, back → front
 ``previous_action``     n_a   [−1, 1]      1       the previous normalised action (0 after reset)
@@ -29,7 +29,7 @@ field                   size  bounds       unit    meaning
 ``clamp_distances``     2     [0, 0.5]     m       ‖p0 − p2‖, ‖p3 − p5‖ (§4.2; every task)
 ``roll``                1     [−π, π]      rad     θ of the front about the pipe axis (Rotate)
 ``roll_back``           1     [−π, π]      rad     roll of the back half (Rotate)
-======================= ===== ============ ======= ==================================================
+======================= ===== ============ ======= ========================================
 
 ``goal`` fields: EnterTurn ``goal_binary`` (1, rad, ±π/2), ``goal_binary_index`` (1, 1 or 2),
 ``goal_direction`` (3, rad, Table 4.1 Euler vector), ``goal_position`` (3, m, target − front tip,
@@ -49,7 +49,13 @@ from piratenav.envs.back_turn import BackTurnConfig, BackTurnEnv, BackTurnTask, 
 from piratenav.envs.base import Evaluation, PirateEnv, StateField, Task
 from piratenav.envs.clamp_drive import ClampDriveConfig, ClampDriveEnv, ClampDriveTask, SegmentGoal
 from piratenav.envs.config import EnvConfig, RandomizationConfig, RewardWeights
-from piratenav.envs.enter_turn import EnterTurnConfig, EnterTurnEnv, EnterTurnTask, TurnGoal, turn_goal
+from piratenav.envs.enter_turn import (
+    EnterTurnConfig,
+    EnterTurnEnv,
+    EnterTurnTask,
+    TurnGoal,
+    turn_goal,
+)
 from piratenav.envs.rotate import RollGoal, RotateConfig, RotateEnv, RotateTask
 
 #: id -> env class.

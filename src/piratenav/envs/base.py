@@ -37,7 +37,13 @@ from gymnasium import spaces
 from piratenav.envs import rewards
 from piratenav.envs.actions import ActionMap, drive_action_map
 from piratenav.envs.config import DriveConfig, EnvConfig, parse_config
-from piratenav.envs.scenarios import NetworkSpec, PathStart, StraightStart, apply_start, build_network
+from piratenav.envs.scenarios import (
+    NetworkSpec,
+    PathStart,
+    StraightStart,
+    apply_start,
+    build_network,
+)
 from piratenav.errors import InputError
 from piratenav.pipes.network import PipeNetwork
 from piratenav.robot import names as N
@@ -192,7 +198,8 @@ class Task(ABC, Generic[CfgT, GoalT]):
 
     def apply(self, action: np.ndarray) -> None:
         """Write ``action`` (normalised, clipped to [−1, 1]) to the world's ``ctrl``."""
-        a = np.clip(np.asarray(action, dtype=np.float32).reshape(self.action_space.shape), -1, 1)
+        a = np.asarray(action, dtype=np.float32).reshape(self.action_space.shape)
+        a = np.clip(np.nan_to_num(a, nan=0.0), -1.0, 1.0)
         self._world.data.ctrl[:] = self.action_map.ctrl(a, self._world)
         self.previous_action = a
 

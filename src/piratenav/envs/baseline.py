@@ -88,7 +88,8 @@ def scripted_episode(env: PirateEnv, seed: int | None = None,
             ended_by = controller(plan_scripted_route(network, target=last_straight)[0]).follow()
         elif isinstance(env, EnterTurnEnv):
             if isinstance(episode.start, PathStart):
-                raise InputError("curriculum", "the scripted baseline starts straight: not 'facing'")
+                raise InputError("curriculum",
+                                 "the scripted baseline starts straight: not 'facing'")
             order = plan_scripted_route(network, goal=int(episode.goal.direction))[0]
             ended_by = controller(order).follow()
         elif isinstance(env, BackTurnEnv):
@@ -97,7 +98,8 @@ def scripted_episode(env: PirateEnv, seed: int | None = None,
             ctl = controller(plan_scripted_route(network, goal=direction)[0])
             # a robot bent through a junction projects ambiguously onto the route: measure the
             # middle's progress from where the windowed projection puts it
-            ctl.best_mid_s = ctl.route.line.project(ctl.middle(), ctl.rear_s - 0.05, ctl.tip_s + 0.05)
+            ctl.best_mid_s = ctl.route.line.project(ctl.middle(), ctl.rear_s - 0.05,
+                                                    ctl.tip_s + 0.05)
             ctl.clamp("front")
             ctl.unclamp("back")
             ctl.drive(cfg.pull_speed, timeout=limit)

@@ -288,7 +288,8 @@ class EnterTurnEnv(PirateEnv[EnterTurnConfig]):
             before = straight_before(network, bend)
             e = network.elements[before]
             diameter = min(p.diameter for p in e.ports)
-            along = float(np.dot(junction(network, bend) - e.ports[0].pos, travel_in(network, bend)))
+            along = float(np.dot(junction(network, bend) - e.ports[0].pos,
+                                 travel_in(network, bend)))
             s = along - BETWEEN_GAP - tip_ahead_of_roll(self.world_robot, diameter)
             start = StraightStart(before, s, turn_roll(network, bend, port) + side * np.pi / 2)
         else:

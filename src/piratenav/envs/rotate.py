@@ -4,7 +4,8 @@ Scenario: ``lead_in`` straights and a corner or tee ahead (§5.3's start pipe: r
 50% wide). The roll goal θ_g (§4.2) is, with ``goal_mode="bend"``, the orientation of the bend's
 (randomly drawn) turning outlet relative to the pipe — the roll that puts the bending plane in the
 turn's plane with the apex wheels on the inner wall; with ``"uniform"`` a uniform angle. The robot
-starts clamped 0.4 m into the lead-in (roll joint), rolled 2·tolerance … π away from the goal (either way).
+starts clamped 0.4 m into the lead-in (roll joint), rolled 2·tolerance … π away from the goal
+(either way).
 
 Observation: ``state`` adds θ (front roll, the §4.2 "relative rotation on the Z axis of the front
 of the robot with respect to the pipe"), the back half's roll and the clamping distances;

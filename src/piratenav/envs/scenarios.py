@@ -89,8 +89,8 @@ def build_network(spec: NetworkSpec) -> PipeNetwork:
     ref = b.first_straight(START_DIRECTIONS[spec.direction], step, d)
     if spec.reducer:
         other = cfg.nominal_diameter if spec.wide else cfg.wide_diameter
-        ref = b.straights(ref, spec.lead_in - 1, step, reducer_after=math.ceil(spec.lead_in / 2) - 1,
-                          reducer_diameter=other)
+        ref = b.straights(ref, spec.lead_in - 1, step,
+                          reducer_after=math.ceil(spec.lead_in / 2) - 1, reducer_diameter=other)
     else:
         ref = b.straights(ref, spec.lead_in - 1, step)
     if spec.bend == "corner":
@@ -116,7 +116,10 @@ def outlet_count(spec: NetworkSpec) -> int:
 # ---- §5.3 draws ---------------------------------------------------------------------------
 
 
-def draw_direction(orientation: str, rng: np.random.Generator) -> Literal["horizontal", "up", "down"]:
+Direction = Literal["horizontal", "up", "down"]
+
+
+def draw_direction(orientation: str, rng: np.random.Generator) -> Direction:
     """§5.3: the start pipe's direction; ``random`` is uniform over horizontal, up and down."""
     if orientation == "random":
         return ("horizontal", "up", "down")[int(rng.integers(3))]  # type: ignore[return-value]
@@ -333,8 +336,9 @@ def apply_start(world: World, start: StraightStart | PathStart) -> None:
         loc = net.locate(p)
         radius = max(pp.diameter for pp in net.elements[loc.element].ports) / 2.0
         if loc.distance > radius - reach + 1e-3:
-            raise InputError("start", f"a bent start does not fit: wheel {k} is {loc.distance:.3f} m "
-                                      f"off the centreline of element {loc.element}")
+            raise InputError("start", f"a bent start does not fit: wheel {k} is "
+                                      f"{loc.distance:.3f} m off the centreline of element "
+                                      f"{loc.element}")
     m, d = world.model, world.data
     quat = np.zeros(4)
     mujoco.mju_mat2Quat(quat, np.ascontiguousarray(frame).ravel())
