@@ -89,7 +89,8 @@ def write_markdown(data: dict[str, object], path: Path) -> None:
         "",
         "The operator's manual moves (thesis §3.5, §4.2) scripted in `piratenav.robot.scripted`,",
         "from the start port to the far end of the target straight. Random start roll per seed;",
-        "even seeds nominal 0.1 m pipe, odd seeds the 1.2× wide pipe (`reducer`: odd = wide→narrow).",
+        "even seeds nominal 0.1 m pipe, odd seeds the 1.2× wide pipe",
+        "(`reducer`: odd = wide→narrow).",
         "`corner-r`: `preset('corner', rotation=r)`; `tee-…:left/right`: the binary goal of",
         "`pipes.goals` at the tee; `tee-longitudinal`: its natural route, into the branch.",
         "",
@@ -97,7 +98,8 @@ def write_markdown(data: dict[str, object], path: Path) -> None:
         f"Machine: {data['machine']}  ",
         f"MuJoCo {data['mujoco']}; total wall time of the runs {data['wall_time_total']} s.",
         "",
-        "| case | runs | successes | rate | narrow | wide | mean sim time (s) | wall (s) | reasons |",
+        "| case | runs | successes | rate | narrow | wide | mean sim time (s) | wall (s) "
+        "| reasons |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for name, c in cases.items():

@@ -85,7 +85,7 @@ class GeometryConfig:
     boxes_per_ring: int = 24
     slice_length: float = 0.03
     straight_slice_length: float = 1.0
-    junction_slice: float = 0.008
+    junction_slice: float = 0.012
     wall_thickness: float = WALL_THICKNESS
     overlap: float = 0.15
 

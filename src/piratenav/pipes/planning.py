@@ -112,7 +112,10 @@ class ExplorationTracker:
 
     def visit(self, point: np.ndarray | Iterable[float]) -> bool:
         """Mark the element nearest ``point``; True when it had not been visited before."""
-        index = self.network.locate(point).element
+        return self.mark(self.network.locate(point).element)
+
+    def mark(self, index: int) -> bool:
+        """Mark element ``index`` visited; True when it had not been before."""
         if index in self.visited:
             return False
         self.visited.add(index)

@@ -318,8 +318,8 @@ def _ports_between(network: PipeNetwork, order: Sequence[int]) -> list[tuple[int
             entry = next(p for p in range(len(e.ports))
                          if network.partner.get((idx, p), (None,))[0] == order[k - 1])
         if k + 1 < len(order):
-            exit_ = next(p for p in range(len(e.ports))
-                         if p != entry and network.partner.get((idx, p), (None,))[0] == order[k + 1])
+            exit_ = next(p for p in range(len(e.ports)) if p != entry
+                         and network.partner.get((idx, p), (None,))[0] == order[k + 1])
         else:
             exit_ = next(p for p in range(len(e.ports)) if p != entry
                          and (e.kind != "tee" or p != 2 or entry == 2))

@@ -108,7 +108,7 @@ class Sensors:
         d = self.world.data
         wheels = d.xpos[self._wheel_bodies].copy()
         pose = self.pose()
-        self.tracker.visit(d.site_xpos[self._front_site])
+        self.tracker.mark(pose.element)
         depth = image = None
         if with_image and self.camera is not None:
             pos, forward, up = self.world.camera_pose()

@@ -1,0 +1,124 @@
+"""Environments for training and evaluation, with disjoint episode-seed spaces.
+
+Every episode, in training and in evaluation, is reset with its own integer seed, drawn from
+one of two spaces that cannot meet by construction:
+
+* training:   ``2 · (stream · 2³² + k)``      (even), ``stream`` = (run seed, resume, env index)
+* evaluation: ``2 · (seed · 2³² + k) + 1``    (odd)
+
+with ``k`` the episode's number in its stream. A network, start pose and rollout are a pure
+function of the env's seed (the envs' determinism contract), so no evaluation episode repeats a
+training one.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable
+
+import gymnasium as gym
+import numpy as np
+
+import piratenav  # noqa: F401  (registers the env ids)
+
+_K_BITS = 32
+MAX_ENVS = 64
+MAX_RESUMES = 4096
+
+#: The keys of the final ``info`` kept per episode (where the task has them).
+EPISODE_KEYS = ("success", "wrong_target", "distance", "exploration", "failure", "reducer",
+                "wide", "start", "episode_seed")
+
+
+def train_seed(run_seed: int, resume: int, env_index: int, k: int) -> int:
+    """Seed of training episode ``k`` of env ``env_index`` in the ``resume``-th session."""
+    if not (0 <= env_index < MAX_ENVS and 0 <= resume < MAX_RESUMES and k >= 0 and run_seed >= 0):
+        raise ValueError("seed indices out of range")
+    stream = (run_seed * MAX_RESUMES + resume) * MAX_ENVS + env_index
+    return 2 * ((stream << _K_BITS) | (k & ((1 << _K_BITS) - 1)))
+
+
+def eval_seed(seed: int, k: int) -> int:
+    """Seed of evaluation episode ``k`` for evaluation seed ``seed``."""
+    if seed < 0 or not 0 <= k < (1 << _K_BITS):
+        raise ValueError("seed indices out of range")
+    return 2 * ((seed << _K_BITS) | k) + 1
+
+
+def is_eval_seed(value: int) -> bool:
+    return value % 2 == 1
+
+
+def start_direction(env: gym.Env[Any, Any]) -> str:
+    """``horizontal``, ``up`` or ``down``: the direction of travel out of the start port."""
+    network = env.unwrapped.network  # type: ignore[attr-defined]
+    travel = -np.asarray(network.start_port.dir, float)
+    z = float(travel[2])
+    return "up" if z > 0.5 else "down" if z < -0.5 else "horizontal"
+
+
+class SeededEpisodes(gym.Wrapper[Any, Any, Any, Any]):
+    """Resets every episode with the next seed of ``seeds`` (ignoring the seed it is given) and
+    adds ``episode_seed`` and ``start`` to every ``info``."""
+
+    def __init__(self, env: gym.Env[Any, Any], seeds: Callable[[int], int], first: int = 0) -> None:
+        super().__init__(env)
+        self._seeds = seeds
+        self.episodes = first
+        self._seed = -1
+        self._start = ""
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[Any, dict[str, Any]]:
+        self._seed = self._seeds(self.episodes)
+        self.episodes += 1
+        obs, info = self.env.reset(seed=self._seed, options=options)
+        self._start = start_direction(self.env)
+        return obs, self._tag(info)
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        return obs, float(reward), terminated, truncated, self._tag(info)
+
+    def _tag(self, info: dict[str, Any]) -> dict[str, Any]:
+        info["episode_seed"] = self._seed
+        info["start"] = self._start
+        return info
+
+
+def make_env(env_id: str, env_kwargs: dict[str, Any], seeds: Callable[[int], int]
+             ) -> gym.Env[Any, Any]:
+    """One env: ``gym.make`` + :class:`SeededEpisodes` + SB3's ``Monitor`` (episode stats)."""
+    from stable_baselines3.common.monitor import Monitor
+
+    env = gym.make(env_id, **env_kwargs)
+    return Monitor(SeededEpisodes(env, seeds))
+
+
+class _TrainSeeds:
+    """Picklable seed stream for a subprocess env."""
+
+    def __init__(self, run_seed: int, resume: int, env_index: int) -> None:
+        self.args = (run_seed, resume, env_index)
+
+    def __call__(self, k: int) -> int:
+        return train_seed(*self.args, k)
+
+
+class _EnvFactory:
+    def __init__(self, env_id: str, env_kwargs: dict[str, Any], seeds: Callable[[int], int]) -> None:
+        self.env_id, self.env_kwargs, self.seeds = env_id, dict(env_kwargs), seeds
+
+    def __call__(self) -> gym.Env[Any, Any]:
+        return make_env(self.env_id, self.env_kwargs, self.seeds)
+
+
+def make_train_vec_env(env_id: str, env_kwargs: dict[str, Any], n_envs: int, run_seed: int,
+                       resume: int) -> Any:
+    """``n_envs`` training envs: subprocesses (``forkserver``) when more than one."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    factories = [_EnvFactory(env_id, env_kwargs, _TrainSeeds(run_seed, resume, i))
+                 for i in range(n_envs)]
+    if n_envs == 1:
+        return DummyVecEnv(factories)  # type: ignore[arg-type]
+    return SubprocVecEnv(factories, start_method="forkserver")  # type: ignore[arg-type]
