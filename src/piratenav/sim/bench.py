@@ -1,9 +1,11 @@
 """The simulator's speed figures (``piratenav bench``), measured on one core.
 
-* ``physics_steps_per_s``: raw ``mj_step`` on an episode's model of a random network;
+* ``physics_steps_per_s``: raw ``mj_step`` on an episode's model of a random network, timed
+  call by call inside the control loop below (so both figures come from the same drive);
 * ``physics_steps_per_control_step``: physics steps in one 20 Hz control step;
 * ``control_steps_per_s``: control steps including the camera image and every sensor;
-* ``control_overhead``: cost of a control step over the raw physics it contains;
+* ``control_overhead``: cost of a control step (physics, window upkeep, every sensor and the
+  camera) over the raw physics it contains;
 * ``camera_ms``: one 64×64 depth frame and its colour coding;
 * ``build_ms``: network → compiled model and data (median).
 """
@@ -26,8 +28,7 @@ from piratenav.sim.world import WindowConfig, build_world
 CONTROL_HZ = 20.0
 
 
-def run_benchmark(segments: int = 10, seed: int = 0, physics_steps: int = 5000,
-                  control_steps: int = 200, builds: int = 10, windowed: bool = True) -> dict[str, Any]:
+def run_benchmark(segments: int = 10, seed: int = 0, control_steps: int = 400, builds: int = 10, windowed: bool = True) -> dict[str, Any]:
     """Measure every figure on one network of ``segments`` segments (see module docstring);
     ``windowed``: simulate only the pipe near the robot (the default of the environments)."""
     cfg = NetworkConfig(segments=segments, p_wide_start=0.0)
@@ -40,23 +41,24 @@ def run_benchmark(segments: int = 10, seed: int = 0, physics_steps: int = 5000,
         world = build_world(net, window=window)
         build_times.append(time.perf_counter() - t0)
 
-    world = build_world(net, window=window)
-    world.set_wheel_speeds(3.0)
-    world.step(n=200)  # settle the clamp so contacts are those of driving
-    t0 = time.perf_counter()
-    mujoco.mj_step(world.model, world.data, nstep=physics_steps)
-    physics_rate = physics_steps / (time.perf_counter() - t0)
-
+    # one drive, timed twice over: the mj_step calls alone, and the whole control step
     world = build_world(net, window=window)
     sensors = Sensors(world)
     per_control = int(round(1.0 / (CONTROL_HZ * world.model.opt.timestep)))
     world.set_wheel_speeds(3.0)
-    world.step(n=200)
+    world.step(n=200)  # settle the clamp so contacts are those of driving
+    physics_s = 0.0
     t0 = time.perf_counter()
     for _ in range(control_steps):
-        world.step(n=per_control)
+        t1 = time.perf_counter()
+        mujoco.mj_step(world.model, world.data, nstep=per_control)
+        physics_s += time.perf_counter() - t1
+        if world.window is not None:
+            world.follow_robot()
         sensors.read()
-    control_rate = control_steps / (time.perf_counter() - t0)
+    total_s = time.perf_counter() - t0
+    physics_rate = control_steps * per_control / physics_s
+    control_rate = control_steps / total_s
 
     pos, forward, up = world.camera_pose()
     cam = sensors.camera
@@ -77,7 +79,7 @@ def run_benchmark(segments: int = 10, seed: int = 0, physics_steps: int = 5000,
         "physics_steps_per_s": round(physics_rate, 1),
         "physics_steps_per_control_step": per_control,
         "control_steps_per_s": round(control_rate, 1),
-        "control_overhead": round(physics_rate / per_control / control_rate, 3),
+        "control_overhead": round(total_s / physics_s, 3),
         "camera_ms": round(camera_ms, 3),
         "build_ms": round(1000.0 * float(np.median(build_times)), 2),
     }
