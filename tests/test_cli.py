@@ -105,3 +105,22 @@ def test_scripted_straight_json_and_video(tmp_path: Path) -> None:
 def test_scripted_and_bench_bad_input(args: list[str], needle: str) -> None:
     proc = run(*args)
     assert proc.returncode == 2 and needle in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_bench_smoke(capsys: pytest.CaptureFixture[str]) -> None:
+    from piratenav.sim.bench import run_benchmark
+
+    figures = run_benchmark(segments=1, control_steps=5, builds=1)
+    for key in ("physics_steps_per_s", "physics_steps_per_control_step", "control_steps_per_s",
+                "camera_ms", "build_ms", "control_overhead"):
+        assert figures[key] > 0
+    assert figures["physics_steps_per_control_step"] == 25
+
+
+def test_view_without_a_display_says_so() -> None:
+    import os
+
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    proc = subprocess.run([sys.executable, "-m", "piratenav.cli", "view", "--preset", "corner"],
+                          capture_output=True, text=True, timeout=120, env=env)
+    assert proc.returncode == 2 and "no display" in proc.stderr
