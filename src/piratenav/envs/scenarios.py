@@ -37,6 +37,7 @@ from piratenav.pipes.goals import (
     side_directions,
 )
 from piratenav.pipes.network import PipeNetwork
+from piratenav.pipes.planning import first_bend
 from piratenav.pipes.presets import PRESETS, preset
 from piratenav.robot import names as N
 from piratenav.robot.model import RobotConfig
@@ -142,22 +143,6 @@ def lead_out_for(distance: float, spec_step: float, arm: float = 0.15, margin: f
 
 
 # ---- geometry of the network's bend ---------------------------------------------------------
-
-
-def first_bend(network: PipeNetwork) -> int | None:
-    """The first corner or tee met walking from the start through straights and reducers."""
-    idx, port = network.start
-    seen: set[int] = set()
-    while idx not in seen:
-        seen.add(idx)
-        e = network.elements[idx]
-        if e.kind in ("corner", "tee"):
-            return idx
-        nxt = network.partner.get((idx, 1 - port))
-        if nxt is None:
-            return None
-        idx, port = nxt
-    return None
 
 
 def entry_port(network: PipeNetwork, bend: int) -> int:

@@ -95,6 +95,22 @@ def _oriented_via(network: PipeNetwork, a: int, b: int, via: list[int]) -> list[
     return via[::-1]
 
 
+def first_bend(network: PipeNetwork) -> int | None:
+    """The first corner or tee met walking from the start through straights and reducers."""
+    idx, port = network.start
+    seen: set[int] = set()
+    while idx not in seen:
+        seen.add(idx)
+        e = network.elements[idx]
+        if e.kind in ("corner", "tee"):
+            return idx
+        nxt = network.partner.get((idx, 1 - port))
+        if nxt is None:
+            return None
+        idx, port = nxt
+    return None
+
+
 def is_walk(network: PipeNetwork, elements: Iterable[int]) -> bool:
     """True when consecutive elements share a port (a route a robot can drive)."""
     seq = list(elements)

@@ -43,7 +43,7 @@ from piratenav.errors import InputError
 from piratenav.pipes.elements import reference_perpendicular
 from piratenav.pipes.goals import DIRECTIONS, Goal, parse_goal, resolve_goal
 from piratenav.pipes.network import PipeNetwork, PortRef
-from piratenav.pipes.planning import plan_route
+from piratenav.pipes.planning import first_bend, plan_route
 from piratenav.robot import names as N
 from piratenav.robot.model import RobotConfig
 from piratenav.sim.world import World, build_world, health_check
@@ -931,22 +931,6 @@ class ScriptedController:
 # ---- entry point -----------------------------------------------------------------------------
 
 
-def _first_bend(network: PipeNetwork) -> int | None:
-    """The first corner or tee met walking from the start through straights and reducers."""
-    idx, port = network.start
-    seen = set()
-    while idx not in seen:
-        seen.add(idx)
-        e = network.elements[idx]
-        if e.kind in ("corner", "tee"):
-            return idx
-        other = network.partner.get((idx, 1 - port))
-        if other is None:
-            return None
-        idx, port = other
-    return None
-
-
 def _walk_out(network: PipeNetwork, ref: PortRef) -> tuple[list[int], int]:
     """Elements from outlet ``ref`` on through straights, reducers and corners to the next tee or
     an open end; and the last straight among them."""
@@ -988,7 +972,7 @@ def plan_scripted_route(network: PipeNetwork, goal: Goal | str | None = None,
     """
     if goal is not None:
         g = _normalise_goal(goal)
-        bend = _first_bend(network)
+        bend = first_bend(network)
         if bend is None:
             raise InputError("goal", "the network has no corner or tee to apply a goal at")
         outlet = resolve_goal(network, bend, g)
@@ -1008,7 +992,7 @@ def plan_scripted_route(network: PipeNetwork, goal: Goal | str | None = None,
         if network.elements[k].kind == "tee":
             outlets[k] = exit_
     if goal is not None:
-        bend = _first_bend(network)
+        bend = first_bend(network)
         assert bend is not None
         want = resolve_goal(network, bend, _normalise_goal(goal))
         if outlets.get(bend, want[1]) != want[1]:
