@@ -264,6 +264,278 @@ def _cmd_view(args: argparse.Namespace) -> int:
     return 0
 
 
+# ---- rl: train / eval / plot (piratenav.rl) ------------------------------------------------------
+def _agent_name(text: str) -> str:
+    from piratenav.rl.config import AGENTS
+
+    name = text.replace("_", "-").lower()
+    if name not in AGENTS:
+        raise argparse.ArgumentTypeError(f"unknown agent {text!r} (allowed: {', '.join(AGENTS)})")
+    return name
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
+    return value
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
+    return value
+
+
+def _rl_overrides(args: argparse.Namespace) -> dict[str, Any]:
+    from piratenav.rl.config import parse_assignment
+
+    overrides: dict[str, Any] = {}
+    for text in args.set or []:
+        key, value = parse_assignment(text)
+        overrides[key] = value
+    if getattr(args, "seed", None) is not None:
+        overrides["train.seed"] = args.seed
+    if getattr(args, "envs", None) is not None:
+        overrides["train.n_envs"] = args.envs
+    if getattr(args, "timesteps", None) is not None:
+        overrides["train.timesteps"] = args.timesteps
+    return overrides
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    from piratenav.rl.config import make_config
+    from piratenav.rl.train import train
+
+    if args.resume is not None:
+        if args.agent is not None or args.set or args.seed is not None or args.envs is not None:
+            raise InputError("--resume", "continues a run with its saved config; give only "
+                                         "--resume DIR (and optionally --timesteps N)")
+        result = train(None, args.resume, resume=True, timesteps=args.timesteps,
+                       progress=not args.no_progress)
+    else:
+        if args.agent is None:
+            raise InputError("agent", "give an agent (clamp-drive, enter-turn, back-turn, rotate) "
+                                      "or --resume DIR")
+        config = make_config(args.agent, _rl_overrides(args))
+        out = Path(args.out) if args.out else Path("runs") / f"{args.agent}-seed{config.train.seed}"
+        result = train(config, out, progress=not args.no_progress)
+    print(json.dumps({"run": str(result.run_dir), **result.summary}))
+    return 0
+
+
+def _cmd_eval(args: argparse.Namespace) -> int:
+    from piratenav.rl.evaluate import evaluate
+
+    result = evaluate(args.agent, policy=args.policy, episodes=args.episodes, seed=args.seed,
+                      deterministic=args.deterministic, env_overrides=_rl_env_overrides(args),
+                      log=None if args.json else print)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(f"{result['agent']}: success {100 * result['success_rate']:.1f}% of "
+              f"{result['episodes']} episodes, wrong target {100 * result['wrong_target_rate']:.1f}%, "
+              f"mean reward {result['mean_reward']:.1f}, mean distance {result['mean_distance']:.2f} m")
+    return 0
+
+
+def _rl_env_overrides(args: argparse.Namespace) -> dict[str, Any]:
+    from piratenav.rl.config import parse_assignment
+
+    out: dict[str, Any] = {}
+    for text in args.set or []:
+        key, value = parse_assignment(text)
+        if not key.startswith("env.") or key == "env.":
+            raise InputError("--set", f"eval takes env.<option>=VALUE only, got {key!r}")
+        out[key[4:]] = value
+    return out
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from piratenav.rl.plot import plot_run
+
+    paths = plot_run(args.run_dir, out=args.out, window=args.window)
+    print(json.dumps({"run": str(args.run_dir), "plots": [str(p) for p in paths]}))
+    return 0
+
+
+def add_rl_parsers(sub: Any) -> None:
+    """``train``, ``eval`` and ``plot`` (piratenav.rl)."""
+    from piratenav.rl.config import AGENTS
+
+    agents = ", ".join(AGENTS)
+    tr = sub.add_parser("train", help="train a sub-policy with PPO (checkpoints, resume, logs)")
+    tr.add_argument("agent", nargs="?", type=_agent_name, help=f"one of {agents}")
+    tr.add_argument("--timesteps", type=_positive_int, help="total environment steps")
+    tr.add_argument("--seed", type=_seed, help="training seed (default 0)")
+    tr.add_argument("--envs", type=_positive_int, help="parallel environments (default 2)")
+    tr.add_argument("--out", help="run directory (default runs/AGENT-seedN)")
+    tr.add_argument("--set", action="append", metavar="KEY=VALUE",
+                    help="override a config field with a dotted key, e.g. ppo.learning_rate=1e-4, "
+                         "env.action_space=9, policy.model=lstm, hparams=previous (repeatable)")
+    tr.add_argument("--resume", type=Path, metavar="DIR", help="continue the run in DIR from its "
+                                                               "last checkpoint")
+    tr.add_argument("--no-progress", action="store_true", help="no progress bar")
+    tr.set_defaults(func=_cmd_train)
+
+    ev = sub.add_parser("eval", help="evaluate a policy on fresh-seed episodes")
+    ev.add_argument("agent", type=_agent_name, help=f"one of {agents}")
+    ev.add_argument("--policy", type=Path, help="model .zip or run directory (default: the "
+                                                "shipped policy)")
+    ev.add_argument("--episodes", type=_positive_int, default=200, help="episodes (default 200)")
+    ev.add_argument("--seed", type=_seed, default=0, help="evaluation seed (default 0)")
+    ev.add_argument("--deterministic", action="store_true",
+                    help="act with the Gaussian's mean (default: sample, as in training)")
+    ev.add_argument("--set", action="append", metavar="env.KEY=VALUE",
+                    help="override an env option of the policy's config (repeatable)")
+    ev.add_argument("--json", action="store_true", help="last line: one JSON object")
+    ev.set_defaults(func=_cmd_eval)
+
+    pl = sub.add_parser("plot", help="PNGs of a training run (figs. 6.4, 6.6, 6.9 style)")
+    pl.add_argument("run_dir", type=Path)
+    pl.add_argument("--out", type=Path, help="folder for the PNGs (default RUN_DIR/plots)")
+    pl.add_argument("--window", type=_positive_int, default=100,
+                    help="episodes in the success-rate window (default 100)")
+    pl.set_defaults(func=_cmd_plot)
+
+
+# ---- tune / tune-compare (piratenav.rl.tune) -----------------------------------------------------
+def _assignments(items: list[str] | None, flag: str) -> dict[str, Any]:
+    from piratenav.rl.config import parse_assignment
+
+    out: dict[str, Any] = {}
+    for text in items or []:
+        try:
+            key, value = parse_assignment(text)
+        except InputError as err:
+            raise InputError(flag, err.message) from None
+        out[key] = value
+    return out
+
+
+def _cmd_tune(args: argparse.Namespace) -> int:
+    from piratenav.rl.tune import DEFAULT_OUT, TuneSettings, run_tune
+
+    space: dict[str, str] = {}
+    for text in args.space or []:
+        key, sep, spec = text.partition("=")
+        if not sep or not key.strip():
+            raise InputError("--space", f"expected KEY=LOW:HIGH, KEY=V1,V2,... or KEY=off, "
+                                        f"got {text!r}")
+        space[key.strip()] = spec
+    out = args.out or f"{DEFAULT_OUT}/{args.agent}"
+    given = {name: getattr(args, name) for name in (
+        "population", "perturbation_interval", "iterations", "seed", "cpus_per_trial",
+        "max_failures", "checkpoint_interval", "storage", "smooth_episodes")}
+    if args.resume:
+        extra = [f"--{k.replace('_', '-')}" for k, v in given.items() if v is not None]
+        extra += [flag for flag, v in (("--set", args.set), ("--space", args.space),
+                                       ("--async", args.asynchronous)) if v]
+        if extra:
+            raise InputError("--resume", "continues the run with its saved settings (only "
+                                         "--address may change); drop " + ", ".join(extra))
+        settings = TuneSettings(agent=args.agent, out=out)
+    else:
+        defaults = TuneSettings(agent=args.agent)
+        settings = TuneSettings(
+            agent=args.agent, out=out, overrides=_assignments(args.set, "--set"),
+            space_edits=space, synch=not args.asynchronous,
+            **{k: (v if v is not None else getattr(defaults, k)) for k, v in given.items()})
+    outcome = run_tune(settings, resume=args.resume, address=args.address, verbose=not args.quiet)
+    print(json.dumps({"out": str(outcome.out), "best": outcome.best,
+                      "figure": str(outcome.out / "pbt.png"),
+                      "perturbations": outcome.summary["perturbations"],
+                      "wall_time_s": outcome.summary["wall_time_s"],
+                      "complete": outcome.summary["complete"],
+                      "errors": outcome.summary["errors"]}))
+    if not outcome.summary["complete"]:
+        print(f"piratenav: tuning stopped before the end; continue it with: piratenav tune "
+              f"{args.agent} --out {outcome.out} --resume", file=sys.stderr)
+    return 0 if outcome.summary["complete"] and not outcome.summary["errors"] else 1
+
+
+def _cmd_tune_compare(args: argparse.Namespace) -> int:
+    from piratenav.rl.config import load_config
+    from piratenav.rl.tune import compare, compare_table
+
+    if not Path(args.tuned).is_file():
+        raise InputError("--tuned", f"no such file: {args.tuned}")
+    tuned = load_config(str(args.tuned))
+    report = compare(args.agent, tuned, seeds=args.seeds, out=args.out, timesteps=args.timesteps,
+                     eval_episodes=args.eval_episodes, overrides=_assignments(args.set, "--set"),
+                     verbose=not args.json, jobs=args.jobs)
+    if args.json:
+        print(json.dumps({**{k: report[k] for k in ("agent", "seeds", "timesteps", "difference")},
+                          **{name: arm["success_rate"] for name, arm in report["arms"].items()}}))
+    else:
+        print(compare_table(report))
+    return 0
+
+
+def add_tune_parsers(sub: Any) -> None:
+    """``tune`` and ``tune-compare`` (piratenav.rl.tune)."""
+    from piratenav.rl.config import AGENTS
+
+    tp = sub.add_parser("tune", help="population based training of a sub-policy's PPO "
+                                     "hyperparameters with Ray Tune (§5.4, Table 5.1)")
+    tp.add_argument("agent", choices=AGENTS)
+    tp.add_argument("--population", type=int, help="trials trained side by side (12)")
+    tp.add_argument("--perturbation-interval", type=int, metavar="ITERS",
+                    help="compare and perturb every ITERS PPO iterations (50)")
+    tp.add_argument("--iterations", type=int, help="PPO iterations per trial (400); one iteration "
+                                                   "= ppo.n_steps x train.n_envs env steps")
+    tp.add_argument("--address", metavar="RAY_ADDRESS",
+                    help="an existing Ray cluster (auto, or HEAD_IP:6379); default: start Ray on "
+                         "this machine and run as many trials at once as its cores allow")
+    tp.add_argument("--out", help="output folder (default runs/tune/AGENT)")
+    tp.add_argument("--resume", action="store_true",
+                    help="continue the killed or interrupted run in --out where it stopped")
+    tp.add_argument("--set", action="append", metavar="KEY=VALUE",
+                    help="config override for every trial, e.g. train.n_envs=1 (repeatable)")
+    tp.add_argument("--space", action="append", metavar="KEY=SPEC",
+                    help="edit the search space: ppo.gamma=0.8:0.999, "
+                         "ppo.learning_rate=1e-5,1e-4, ppo.ent_coef=off (repeatable)")
+    tp.add_argument("--seed", type=int, help="trial i trains with seed SEED+i (0)")
+    tp.add_argument("--storage", help="where Ray keeps the trials' checkpoints: a path or URI every "
+                                      "cluster node reaches (default OUT/ray)")
+    tp.add_argument("--cpus-per-trial", type=int, help="CPUs one trial reserves (train.n_envs)")
+    tp.add_argument("--max-failures", type=int,
+                    help="retries of a crashed trial from its last checkpoint (3)")
+    tp.add_argument("--checkpoint-interval", type=int, metavar="ITERS",
+                    help="checkpoint every ITERS iterations besides every perturbation (10)")
+    tp.add_argument("--smooth-episodes", type=int, metavar="N",
+                    help="compare the mean reward of at least the N latest episodes, as RLlib "
+                         "does (100); 1: the iteration's episodes only")
+    tp.add_argument("--async", dest="asynchronous", action="store_true",
+                    help="asynchronous PBT: a trial is compared as soon as it reaches a boundary")
+    tp.add_argument("--quiet", action="store_true", help="no Tune status table")
+    tp.set_defaults(func=_cmd_tune)
+
+    cp = sub.add_parser("tune-compare", help="Table 6.2: train the previous-work and a tuned config "
+                                             "on the same seeds; success rates on fresh seeds")
+    cp.add_argument("agent", choices=AGENTS)
+    cp.add_argument("--tuned", required=True, type=Path, metavar="CONFIG",
+                    help="a config JSON (e.g. tune's best_config.json)")
+    cp.add_argument("--seeds", type=int, default=3, help="training seeds per config (3)")
+    cp.add_argument("--timesteps", type=int, help="training steps per run (default: the config's)")
+    cp.add_argument("--eval-episodes", type=int, default=50,
+                    help="evaluation episodes per trained policy, on fresh seeds (50)")
+    cp.add_argument("--set", action="append", metavar="KEY=VALUE",
+                    help="override for both configs, e.g. train.n_envs=1 (repeatable)")
+    cp.add_argument("--jobs", type=int, default=1,
+                    help="training runs at once, each in its own process (1)")
+    cp.add_argument("--out", help="output folder (default runs/tune-compare/AGENT)")
+    cp.add_argument("--json", action="store_true", help="print one JSON object")
+    cp.set_defaults(func=_cmd_tune_compare)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="piratenav", description=__doc__)
     from piratenav import __version__
@@ -332,6 +604,9 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--network", type=Path, help="network JSON (default: generate from the flags)")
     add_network_options(view)
     view.set_defaults(func=_cmd_view)
+
+    add_rl_parsers(sub)
+    add_tune_parsers(sub)
     return parser
 
 

@@ -301,9 +301,13 @@ def train(config: RunConfig | None, run_dir: str | Path, resume: bool = False,
                         progress_bar=progress, tb_log_name="tb")
         if int(model.num_timesteps) > callback.last_ckpt or ckpt is None:
             callback.checkpoint()
-        model.save(run_dir / "model.zip")
+        tmp = run_dir / f".model.zip.tmp-{os.getpid()}"
+        model.save(tmp)
+        os.replace(tmp, run_dir / "model.zip")
         if isinstance(venv, VecNormalize):
-            venv.save(str(run_dir / "vecnormalize.pkl"))
+            tmp = run_dir / f".vecnormalize.pkl.tmp-{os.getpid()}"
+            venv.save(str(tmp))
+            os.replace(tmp, run_dir / "vecnormalize.pkl")
     finally:
         venv.close()
     wall = callback.wall()

@@ -1,0 +1,310 @@
+"""Population based training (piratenav.rl.tune): search space, bookkeeping, and three real Ray
+runs on tiny budgets — a two-trial run with one perturbation and one injected crash, the clone's
+weights against the donor's checkpoint, and a run killed with SIGKILL and resumed."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from piratenav.cli import main
+from piratenav.errors import InputError
+from piratenav.rl.config import load_config
+from piratenav.rl.tune import (
+    METRIC,
+    TABLE_5_1,
+    ClipToSpace,
+    Param,
+    TuneSettings,
+    perturbation_events,
+    pick_best,
+    sb3_value,
+    search_space,
+    trial_run_config,
+    trial_timelines,
+)
+
+#: Budgets for CI: 16-step iterations, 8-step episodes (0.4 s at control_dt 0.05), one epoch.
+TINY = {"ppo.n_steps": 16, "ppo.batch_size": 16, "ppo.n_epochs": 1, "train.n_envs": 1,
+        "env.max_episode_seconds": 0.4}
+
+
+# ----------------------------------------------------------------------------- no Ray needed
+
+
+def test_table_5_1_and_lambda_clip() -> None:
+    assert TABLE_5_1["ppo.learning_rate"].choices == (5e-6, 1e-5, 5e-5, 1e-4, 5e-4, 1e-3)
+    assert (TABLE_5_1["ppo.gamma"].low, TABLE_5_1["ppo.gamma"].high) == (0.7, 0.9997)
+    assert (TABLE_5_1["ppo.gae_lambda"].low, TABLE_5_1["ppo.gae_lambda"].high) == (0.7, 1.2)
+    assert (TABLE_5_1["ppo.clip_range"].low, TABLE_5_1["ppo.clip_range"].high) == (0.1, 0.3)
+    assert (TABLE_5_1["ppo.ent_coef"].low, TABLE_5_1["ppo.ent_coef"].high) == (0.001, 0.02)
+    assert sb3_value("ppo.gae_lambda", 1.14) == 1.0 and sb3_value("ppo.gae_lambda", 0.9) == 0.9
+    assert sb3_value("ppo.gamma", 0.95) == 0.95
+    cfg = trial_run_config("clamp-drive", {}, {"ppo.gae_lambda": 1.2, "ppo.gamma": 0.8}, 7)
+    assert cfg.ppo.gae_lambda == 1.0 and cfg.ppo.gamma == 0.8 and cfg.train.seed == 7
+
+
+def test_space_edits_and_clipping() -> None:
+    space = search_space("clamp-drive", {"ppo.gamma": "0.8:0.99", "ppo.ent_coef": "off",
+                                         "ppo.learning_rate": "1e-4,3e-4", "ppo.vf_coef": "0.3:1"})
+    assert "ppo.ent_coef" not in space and space["ppo.gamma"].high == 0.99
+    assert space["ppo.learning_rate"].choices == (1e-4, 3e-4) and "ppo.vf_coef" in space
+    clip = ClipToSpace(space)
+    out = clip({"ppo.gamma": 0.99 * 1.2, "ppo.vf_coef": 0.1, "ppo.learning_rate": 2.9e-4, "x": 5})
+    assert out == {"ppo.gamma": 0.99, "ppo.vf_coef": 0.3, "ppo.learning_rate": 3e-4, "x": 5}
+    for bad in ({"ppo.gamma": "0.5:1.5"}, {"ppo.gamma": "abc"}, {"ppo.gamma": "0.9:0.8"},
+                {"env.max_episode_seconds": "1:2"}, {"ppo.nope": "1:2"}):
+        with pytest.raises(InputError) as err:
+            search_space("clamp-drive", bad)
+        assert err.value.field == "--space"
+    with pytest.raises(InputError):
+        Param("k", choices=())
+
+
+def _row(tid: str, it: int, reward: float, session: int, src: str = "", src_it: int = 0,
+         lr: float = 1e-4) -> dict[str, Any]:
+    return {"trial_id": tid, "iteration": it, METRIC: reward, "session": session,
+            "restored_from": src, "restored_iteration": src_it, "trial_index": int(tid[-1]),
+            "ppo.learning_rate": lr, "sb3.learning_rate": lr, "success_rate": 0.5,
+            "timesteps": it * 16}
+
+
+def test_timelines_events_best() -> None:
+    a, b = "x_00000", "x_00001"
+    rows = [_row(a, 1, 1.0, 0), _row(a, 2, 2.0, 0), _row(b, 1, 5.0, 0), _row(b, 2, 6.0, 0),
+            # b is better: a clones b at iteration 2 with a new learning rate ...
+            _row(a, 3, 7.0, 1, b, 2, lr=5e-4), _row(b, 3, 6.5, 1, b, 2),
+            # ... then a crashes and is retried from the same donor checkpoint: not a new clone
+            _row(a, 3, 7.5, 2, b, 2, lr=5e-4), _row(a, 4, 9.0, 2, b, 2, lr=5e-4),
+            _row(b, 4, 6.0, 2, b, 2)]
+    tl = trial_timelines(rows, ["ppo.learning_rate"])
+    assert [r["iteration"] for r in tl[a]] == [1, 2, 3, 4]
+    assert tl[a][2][METRIC] == 7.5  # the retried iteration's row wins
+    assert [r["segment"] for r in tl[a]] == [0, 0, 1, 1]
+    events = perturbation_events(tl, ["ppo.learning_rate"])
+    assert len(events) == 1
+    assert events[0]["trial"] == a and events[0]["donor"] == b and events[0]["iteration"] == 2
+    assert events[0]["old"] == {"ppo.learning_rate": 1e-4}
+    assert events[0]["new"] == {"ppo.learning_rate": 5e-4}
+    best = pick_best(tl, ["ppo.learning_rate"], period=2)
+    assert best["trial"] == a and best["iterations"] == [3, 4]
+    assert best["searched"] == {"ppo.learning_rate": 5e-4}
+    assert math.isclose(best["mean_reward_per_episode"], 8.25)
+
+
+def test_cli_errors(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    for argv in (["tune", "clamp-drive", "--population", "1"],
+                 ["tune", "clamp-drive", "--set", "ppo.nope=1"],
+                 ["tune", "clamp-drive", "--space", "ppo.gamma=0.5:2"],
+                 ["tune", "clamp-drive", "--resume", "--out", str(tmp_path / "none")],
+                 ["tune", "clamp-drive", "--resume", "--population", "4"],
+                 ["tune-compare", "clamp-drive", "--tuned", str(tmp_path / "missing.json")]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.startswith("piratenav: error: ") and "\n" not in err, (argv, err)
+    assert not (tmp_path / "none").exists()
+
+
+def test_compare_table_6_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``tune-compare``: both configs trained on the same seeds, evaluated on fresh seeds."""
+    from piratenav.rl.config import make_config
+
+    tuned = make_config("clamp-drive", {**TINY, "ppo.learning_rate": 1e-3, "ppo.gamma": 0.9})
+    path = tmp_path / "tuned.json"
+    path.write_text(tuned.to_json())
+    out = tmp_path / "cmp"
+    argv = ["tune-compare", "clamp-drive", "--tuned", str(path), "--seeds", "2", "--timesteps",
+            "32", "--eval-episodes", "2", "--out", str(out), "--json"]
+    assert main(argv) == 0
+    line = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert line["seeds"] == [0, 1] and line["baseline"]["n"] == 2 and line["tuned"]["n"] == 2
+    report = json.loads((out / "compare.json").read_text())
+    assert report["hyperparameters"]["baseline"] == {
+        "learning_rate": 5e-5, "gamma": 0.99, "gae_lambda": 0.95, "clip_range": 0.2,
+        "ent_coef": 0.01}
+    assert report["hyperparameters"]["tuned"]["learning_rate"] == 1e-3
+    for arm in ("baseline", "tuned"):
+        for seed, run in enumerate(report["arms"][arm]["runs"]):
+            cfg = load_config(str(Path(run["run"]) / "config.json"))
+            assert cfg.train.seed == seed and cfg.train.timesteps == 32
+            assert run["eval"]["episodes"] == 2 and run["eval"]["seed"] == 1000 + seed
+    assert "paired by seed" in (out / "compare.md").read_text()
+    # a second call reuses the finished runs; another budget in the same folder is refused
+    assert main(argv) == 0
+    capsys.readouterr()
+    assert main([*argv[:7], "64", *argv[8:]]) == 2
+
+
+# ----------------------------------------------------------------------------- real Ray runs
+
+needs_ray = pytest.mark.skipif(importlib.util.find_spec("ray") is None,
+                               reason='needs ray: pip install "ray[tune]==2.61.0"')
+
+
+def _kill_group(proc: subprocess.Popen[bytes]) -> None:
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+    proc.wait(timeout=30)
+
+
+def _max_iteration(out: Path) -> int:
+    from piratenav.rl.tune import read_history
+
+    return max((int(r.get("iteration", 0)) for r in read_history(out)), default=0)
+
+
+@needs_ray
+def test_killed_run_resumes(tmp_path: Path) -> None:
+    """``piratenav tune`` killed with SIGKILL mid-run; ``--resume`` continues from the trials'
+    checkpoints (no trial starts over) and finishes."""
+    out = tmp_path / "tune"
+    sets = [a for k, v in {**TINY, "ppo.n_steps": 48, "ppo.batch_size": 48}.items()
+            for a in ("--set", f"{k}={v}")]
+    cmd = [sys.executable, "-m", "piratenav.cli", "tune", "clamp-drive", "--population", "2",
+           "--perturbation-interval", "2", "--iterations", "5", "--out", str(out), "--quiet",
+           *sets]
+    env = {k: v for k, v in os.environ.items() if k != "RAY_ADDRESS"}
+    env["TUNE_GLOBAL_CHECKPOINT_S"] = "1"
+    log = open(tmp_path / "first.log", "wb")
+    first = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env,
+                             start_new_session=True)
+    try:
+        deadline = time.monotonic() + 150
+        while _max_iteration(out) < 3:
+            assert first.poll() is None, (tmp_path / "first.log").read_text()[-3000:]
+            assert time.monotonic() < deadline, "the first run made no progress"
+            time.sleep(0.2)
+    finally:
+        _kill_group(first)
+        log.close()
+    before = _max_iteration(out)
+    assert before < 5 and not (out / "summary.json").exists()
+    second = subprocess.run([sys.executable, "-m", "piratenav.cli", "tune", "clamp-drive",
+                             "--resume", "--out", str(out), "--quiet"], env=env,
+                            capture_output=True, text=True, timeout=200)
+    assert second.returncode == 0, second.stderr[-3000:]
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["iterations_done"] == {"0": 5, "1": 5}
+    from piratenav.rl.tune import read_history
+
+    rows = read_history(out)
+    for tid in {r["trial_id"] for r in rows}:
+        mine = [r for r in rows if r["trial_id"] == tid]
+        fresh = [r for r in mine if r["iteration"] == 1 and not r["restored_from"]]
+        assert len(fresh) == 1, f"trial {tid} started over"
+        # the resumed driver's sessions start from a checkpoint at a perturbation boundary
+        assert max(r["restored_iteration"] for r in mine) >= 2
+
+
+@pytest.fixture(scope="module")
+def ray_local() -> Any:
+    import ray
+
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,
+             object_store_memory=128 * 1024**2)
+    yield ray
+    ray.shutdown()
+
+
+@pytest.fixture(scope="module")
+def smoke(ray_local: Any, tmp_path_factory: pytest.TempPathFactory) -> Any:
+    """Two trials, a perturbation at iteration 2 (the worse one clones the better), trial 1
+    crashing once at iteration 3 (retried from its last checkpoint), three iterations."""
+    from piratenav.rl.tune import run_tune
+
+    root = tmp_path_factory.mktemp("pbt")
+    settings = TuneSettings(
+        agent="clamp-drive", population=2, perturbation_interval=2, iterations=3,
+        out=str(root / "out"), overrides=dict(TINY), resample_probability=0.0,
+        fault={"trial_index": 1, "iteration": 3, "marker": str(root / "crashed")},
+        record_restores=str(root / "restores"))
+    t0 = time.monotonic()
+    outcome = run_tune(settings, verbose=False)
+    return outcome, settings, root, time.monotonic() - t0
+
+
+@needs_ray
+def test_smoke_two_trials_one_perturbation(smoke: Any) -> None:
+    outcome, settings, root, wall = smoke
+    out = outcome.out
+    assert outcome.summary["errors"] == [] and outcome.summary["complete"]
+    assert outcome.summary["iterations_done"] == {"0": 3, "1": 3}
+    events = json.loads((out / "perturbations.json").read_text())
+    assert len(events) == 1 and events[0]["iteration"] == 2
+    for name in ("progress.csv", "progress.json", "best.json", "summary.json"):
+        assert (out / name).stat().st_size > 50
+    assert (out / "pbt.png").stat().st_size > 10_000
+    config = load_config(str(out / "best_config.json"))
+    best = json.loads((out / "best.json").read_text())
+    assert config.agent == "clamp-drive" and config.ppo.n_steps == 16
+    assert config.ppo.gae_lambda == min(best["searched"]["ppo.gae_lambda"], 1.0) <= 1.0
+    assert config.ppo.learning_rate in TABLE_5_1["ppo.learning_rate"].choices
+    # the crash: trial 1 failed once at iteration 3 and was retried from a checkpoint at 2
+    assert (root / "crashed").exists()
+    rows = [r for r in json.loads((out / "progress.json").read_text())["rows"]
+            if r["trial_index"] == 1]
+    assert [r["iteration"] for r in rows] == [1, 2, 3]
+    assert rows[-1]["restored_iteration"] == 2
+    print(f"smoke run: {wall:.1f} s")
+
+
+def _policy_tensors(model_zip: Path) -> dict[str, Any]:
+    import io
+
+    import torch
+
+    with zipfile.ZipFile(model_zip) as z:
+        return torch.load(io.BytesIO(z.read("policy.pth")), map_location="cpu", weights_only=True)
+
+
+def _checkpoint_at(trial_dir: Path, iteration: int) -> Path:
+    for state in trial_dir.glob("checkpoint_*/checkpoints/ckpt-*/state.json"):
+        if json.loads(state.read_text())["iteration"] == iteration:
+            return state.parent / "model.zip"
+    raise AssertionError(f"no checkpoint at iteration {iteration} in {trial_dir}")
+
+
+@needs_ray
+def test_clone_starts_from_donor_weights(smoke: Any) -> None:
+    outcome, settings, root, _ = smoke
+    event = json.loads((outcome.out / "perturbations.json").read_text())[0]
+    exp = Path(outcome.experiment)
+    (clone_dir,) = exp.glob(f"*_{event['trial']}_*")
+    (donor_dir,) = exp.glob(f"*_{event['donor']}_*")
+    records = [json.loads(p.read_text()) | {"pt": p.with_suffix(".pt")}
+               for p in (root / "restores").glob(f"{event['trial']}-*.json")]
+    restores = [r for r in records if r["from"] == event["donor"] and r["iteration"] == 2]
+    assert restores, records
+    import torch
+
+    restored = torch.load(restores[0]["pt"], weights_only=True)
+    donor = _policy_tensors(_checkpoint_at(donor_dir, 2))
+    own_before = _policy_tensors(_checkpoint_at(clone_dir, 2))
+    assert restored.keys() == donor.keys()
+    for name in donor:
+        assert torch.equal(restored[name], donor[name]), name
+    assert any(not torch.equal(own_before[n], donor[n]) for n in donor if n.endswith("weight"))
+    # and its hyperparameters are the donor's, perturbed: lr one step along Table 5.1's list,
+    # the rest x0.8 or x1.2 (clipped into range); no resampling in this run
+    old, new = event["old"], event["new"]
+    rows = json.loads((outcome.out / "progress.json").read_text())["rows"]
+    donor_hp = next(r for r in rows if r["trial"] == event["donor"] and r["iteration"] == 2)
+    lrs = TABLE_5_1["ppo.learning_rate"].choices
+    assert abs(lrs.index(new["ppo.learning_rate"]) - lrs.index(donor_hp["ppo.learning_rate"])) <= 1
+    for key in ("ppo.gamma", "ppo.gae_lambda", "ppo.clip_range", "ppo.ent_coef"):
+        p = TABLE_5_1[key]
+        assert any(math.isclose(new[key], p.clip(donor_hp[key] * f)) for f in (0.8, 1.2)), key
+    assert old != new
