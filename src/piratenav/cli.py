@@ -470,7 +470,7 @@ def _cmd_tune_compare(args: argparse.Namespace) -> int:
     tuned = load_config(str(args.tuned))
     report = compare(args.agent, tuned, seeds=args.seeds, out=args.out, timesteps=args.timesteps,
                      eval_episodes=args.eval_episodes, overrides=_assignments(args.set, "--set"),
-                     verbose=not args.json, jobs=args.jobs)
+                     verbose=not args.json, jobs=args.jobs, stochastic=args.stochastic)
     if args.json:
         print(json.dumps({**{k: report[k] for k in ("agent", "seeds", "timesteps", "difference")},
                           **{name: arm["success_rate"] for name, arm in report["arms"].items()}}))
@@ -529,6 +529,8 @@ def add_tune_parsers(sub: Any) -> None:
                     help="evaluation episodes per trained policy, on fresh seeds (50)")
     cp.add_argument("--set", action="append", metavar="KEY=VALUE",
                     help="override for both configs, e.g. train.n_envs=1 (repeatable)")
+    cp.add_argument("--stochastic", action="store_true",
+                    help="evaluate with sampled actions (default: the policy's mean action)")
     cp.add_argument("--jobs", type=int, default=1,
                     help="training runs at once, each in its own process (1)")
     cp.add_argument("--out", help="output folder (default runs/tune-compare/AGENT)")

@@ -213,7 +213,7 @@ def test_killed_run_resumes(tmp_path: Path) -> None:
 def ray_local() -> Any:
     import ray
 
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,
+    ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False,
              object_store_memory=128 * 1024**2)
     yield ray
     ray.shutdown()

@@ -7,7 +7,8 @@ on the mean reward per episode; the worst quarter copies the weights *and* hyper
 random member of the best quarter, and those hyperparameters are then perturbed (×0.8 or ×1.2,
 or one step along the learning-rate list, or with probability 0.25 drawn afresh) — Ray Tune's
 :class:`~ray.tune.schedulers.PopulationBasedTraining`, in synchronous mode by default: the whole
-population is compared at the same iteration, as §5.4 describes.
+population is compared at the same iteration, as §5.4 describes. The compared mean reward per
+episode is smoothed over recent episodes as RLlib's ``episode_reward_mean`` is (see ``METRIC``).
 
 Search space (Table 5.1; editable with ``--space KEY=LOW:HIGH`` or ``KEY=V1,V2,...``; every key is
 a flat dotted key of :func:`piratenav.rl.config.make_config`):
@@ -39,16 +40,18 @@ iterations; a clone restores the donor's checkpoint, a crashed trial is retried 
 Outputs in ``out``: ``progress.csv`` / ``progress.json`` (every trial's every iteration),
 ``perturbations.json`` (every clone: who, from whom, when, old and new hyperparameters),
 ``best.json`` and ``best_config.json`` (the trainer's :class:`~piratenav.rl.config.RunConfig`,
-accepted by ``load_config``), ``pbt.png`` (figs. A.1–A.3) and ``summary.json``; Ray's experiment
+accepted by ``load_config``), ``pbt.png`` (figs. A.1–A.3), ``summary.json`` and
+``history.jsonl`` (every result the driver received, append-only); Ray's experiment
 (trial checkpoints, its own logs) lies under ``storage`` (default ``out/ray``).
 
 :func:`compare` is ``piratenav tune-compare``: the baseline (Table 6.1's previous-work column)
 and a tuned config trained on the same seeds and evaluated on fresh seeds (Table 6.2).
 
 This module adapts :mod:`piratenav.rl.train`'s pieces (``make_train_vec_env``, ``policy_spec``,
-``save_checkpoint``, ``latest_checkpoint``) instead of calling :func:`~piratenav.rl.train.train`:
-PBT needs one iteration at a time with the env kept alive between iterations, and a restore that
-applies *new* hyperparameters to someone else's weights.
+``save_checkpoint``, ``latest_checkpoint`` and the private ``_algo`` / ``_hyper``) instead of
+calling :func:`~piratenav.rl.train.train`: PBT needs one iteration at a time with the env kept
+alive between iterations, and a restore that applies *new* hyperparameters to someone else's
+weights (:func:`build_model`).
 """
 
 from __future__ import annotations
@@ -596,7 +599,10 @@ def _init_ray(address: str | None, verbose: bool) -> bool:
         if address:
             ray.init(address=address, **common)
         else:
-            ray.init(num_cpus=os.cpu_count() or 1, object_store_memory=256 * 1024**2, **common)
+            # "local": a new Ray of our own, even where `ray start` left a cluster (or its
+            # stale address file) on this machine; --address auto joins that one instead
+            ray.init(address="local", num_cpus=os.cpu_count() or 1,
+                     object_store_memory=256 * 1024**2, **common)
     except (ConnectionError, ValueError, RuntimeError) as err:
         raise InputError("--address" if address else "ray", f"could not start Ray: {err}") from None
     return True
@@ -973,7 +979,7 @@ def _spread(values: Sequence[float]) -> dict[str, Any]:
 def compare(agent: str, tuned: RunConfig, seeds: int = 3, out: str | Path | None = None,
             timesteps: int | None = None, eval_episodes: int = 50,
             overrides: dict[str, Any] | None = None, eval_seed_base: int = 1000,
-            verbose: bool = True, jobs: int = 1) -> dict[str, Any]:
+            verbose: bool = True, jobs: int = 1, stochastic: bool = False) -> dict[str, Any]:
     """Table 6.2: the baseline (Table 6.1's previous-work hyperparameters; everything else as in
     ``tuned``) and ``tuned``, each trained on seeds ``0..seeds-1`` and evaluated on fresh seeds
     (``eval_episodes`` episodes each, the evaluation seed space); success rates per seed and
@@ -1004,6 +1010,7 @@ def compare(agent: str, tuned: RunConfig, seeds: int = 3, out: str | Path | None
     ppo_keys = ("learning_rate", "gamma", "gae_lambda", "clip_range", "ent_coef")
     report: dict[str, Any] = {
         "agent": agent, "seeds": list(range(seeds)), "eval_episodes_per_seed": eval_episodes,
+        "actions": "stochastic (sampled)" if stochastic else "deterministic (the policy's mean)",
         "timesteps": tuned.train.timesteps,
         "hyperparameters": {name: {k: getattr(c.ppo, k) for k in ppo_keys}
                             for name, c in arms.items()},
@@ -1021,7 +1028,7 @@ def compare(agent: str, tuned: RunConfig, seeds: int = 3, out: str | Path | None
                                           f"--timesteps, --set or --tuned?); choose another --out")
             jobs_list.append((name, seed, config, run_dir))
     t0 = time.monotonic()
-    args = [(c.to_json(), str(d), eval_episodes, eval_seed_base + seed)
+    args = [(c.to_json(), str(d), eval_episodes, eval_seed_base + seed, not stochastic)
             for _, seed, c, d in jobs_list]
     if jobs <= 1:
         results = []
@@ -1052,8 +1059,9 @@ def compare(agent: str, tuned: RunConfig, seeds: int = 3, out: str | Path | None
     t = report["arms"]["tuned"]["success_rate"]
     report["difference"] = t["mean"] - b["mean"]
     report["paired_difference"] = _spread([x - y for x, y in zip(t["values"], b["values"])])
-    (out / "compare.json").write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
-    (out / "compare.md").write_text(compare_table(report), encoding="utf-8")
+    name = "compare-stochastic" if stochastic else "compare"
+    (out / f"{name}.json").write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
+    (out / f"{name}.md").write_text(compare_table(report), encoding="utf-8")
     return report
 
 
@@ -1067,17 +1075,22 @@ def compare_table(report: dict[str, Any]) -> str:
         return (f"{s['mean']:.1%} ± {s['std']:.1%} (min {s['min']:.1%}, max {s['max']:.1%})"
                 if s["n"] > 1 else f"{s['mean']:.1%}")
 
-    lines = [f"Success rate on fresh evaluation seeds, {report['agent']}: {n} training seed(s) "
-             f"each, {report['eval_episodes_per_seed']} evaluation episodes per seed, "
-             f"{report['timesteps']} training steps (mean ± sample std over seeds).", "",
-             "| agent | before tuning | after tuning |", "|---|---|---|",
-             f"| {report['agent']} | {cell(b)} | {cell(t)} |", "",
-             f"Tuned minus baseline, paired by seed: {cell(report['paired_difference'])}.", ""]
+    tb = report["arms"]["baseline"]["training_success_rate"]
+    tt = report["arms"]["tuned"]["training_success_rate"]
+    lines = [f"Success rate of {report['agent']}: {n} training seed(s) per config, "
+             f"{report['timesteps']} training steps each; evaluation on "
+             f"{report['eval_episodes_per_seed']} fresh episodes per seed with "
+             f"{report.get('actions', 'deterministic actions')} (mean ± sample std over seeds).",
+             "", "| success rate | before tuning | after tuning |", "|---|---|---|",
+             f"| evaluation, fresh seeds | {cell(b)} | {cell(t)} |",
+             f"| training, all episodes (§6.1) | {cell(tb)} | {cell(tt)} |", "",
+             f"Evaluation, tuned minus baseline, paired by seed: "
+             f"{cell(report['paired_difference'])}.", ""]
     return "\n".join(lines)
 
 
-def _train_and_evaluate(config_json: str, run_dir: str, episodes: int, seed: int
-                        ) -> tuple[dict[str, Any], dict[str, Any]]:
+def _train_and_evaluate(config_json: str, run_dir: str, episodes: int, seed: int,
+                        deterministic: bool = True) -> tuple[dict[str, Any], dict[str, Any]]:
     """One compare run: train (or resume, or reuse) it, then evaluate it; (eval, summary)."""
     from piratenav.rl.train import latest_checkpoint, train
 
@@ -1087,19 +1100,20 @@ def _train_and_evaluate(config_json: str, run_dir: str, episodes: int, seed: int
         resume = (path / "config.json").exists() and latest_checkpoint(path) is not None
         train(None if resume else config, path, resume=resume, progress=False)
     summary = json.loads((path / "summary.json").read_text(encoding="utf-8"))
-    return _evaluate(path, config, episodes, seed), summary
+    return _evaluate(path, config, episodes, seed, deterministic), summary
 
 
-def _evaluate(run_dir: Path, config: RunConfig, episodes: int, seed: int) -> dict[str, Any]:
-    """Success rate of the run's final policy (deterministic actions) on ``episodes`` fresh
-    episodes of evaluation seed ``seed`` (:func:`piratenav.rl.evaluate.evaluate`); cached."""
+def _evaluate(run_dir: Path, config: RunConfig, episodes: int, seed: int,
+              deterministic: bool = True) -> dict[str, Any]:
+    """Success rate of the run's final policy on ``episodes`` fresh episodes of evaluation seed
+    ``seed`` (:func:`piratenav.rl.evaluate.evaluate`), mean or sampled actions; cached."""
     from piratenav.rl.evaluate import evaluate
 
-    cache = run_dir / f"eval-seed{seed}-{episodes}.json"
+    cache = run_dir / f"eval-seed{seed}-{episodes}{'' if deterministic else '-stochastic'}.json"
     if cache.exists():
         return dict(json.loads(cache.read_text(encoding="utf-8")))
     result = dict(evaluate(config.agent, policy=run_dir, episodes=episodes, seed=seed,
-                           deterministic=True, log=None))
+                           deterministic=deterministic, log=None))
     keep = {k: v for k, v in result.items() if isinstance(v, (int, float, str, bool))}
     keep.update(seed=seed, episodes=int(result["episodes"]),
                 success_rate=float(result["success_rate"]))
