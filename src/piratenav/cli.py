@@ -311,21 +311,32 @@ def _rl_overrides(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
-    from piratenav.rl.config import make_config
+    from piratenav.rl.config import load_config, make_config
     from piratenav.rl.train import train
 
     if args.resume is not None:
+        if args.config is not None:
+            raise InputError("--config", "starts a new run from a config file; --resume continues "
+                                         "a run with its saved config: give one of them")
         if args.agent is not None or args.set or args.seed is not None or args.envs is not None:
             raise InputError("--resume", "continues a run with its saved config; give only "
                                          "--resume DIR (and optionally --timesteps N)")
         result = train(None, args.resume, resume=True, timesteps=args.timesteps,
                        progress=not args.no_progress)
     else:
-        if args.agent is None:
-            raise InputError("agent", "give an agent (clamp-drive, enter-turn, back-turn, rotate) "
-                                      "or --resume DIR")
-        config = make_config(args.agent, _rl_overrides(args))
-        out = Path(args.out) if args.out else Path("runs") / f"{args.agent}-seed{config.train.seed}"
+        base = None
+        if args.config is not None:
+            base = load_config(args.config, field="--config")
+            if args.agent is not None and args.agent != base.agent:
+                raise InputError("agent", f"{args.agent} differs from the agent of --config "
+                                          f"{args.config} ({base.agent}); drop it or give "
+                                          f"{base.agent}")
+        agent = base.agent if base is not None else args.agent
+        if agent is None:
+            raise InputError("agent", "give an agent (clamp-drive, enter-turn, back-turn, rotate), "
+                                      "--config FILE or --resume DIR")
+        config = make_config(agent, _rl_overrides(args), base=base)
+        out = Path(args.out) if args.out else Path("runs") / f"{agent}-seed{config.train.seed}"
         result = train(config, out, progress=not args.no_progress)
     print(json.dumps({"run": str(result.run_dir), **result.summary}))
     return 0
@@ -372,7 +383,11 @@ def add_rl_parsers(sub: Any) -> None:
 
     agents = ", ".join(AGENTS)
     tr = sub.add_parser("train", help="train a sub-policy with PPO (checkpoints, resume, logs)")
-    tr.add_argument("agent", nargs="?", type=_agent_name, help=f"one of {agents}")
+    tr.add_argument("agent", nargs="?", type=_agent_name,
+                    help=f"one of {agents} (default with --config: the file's)")
+    tr.add_argument("--config", type=Path, metavar="FILE",
+                    help="start from a saved RunConfig JSON, e.g. tune's best_config.json or a "
+                         "run's config.json; --set, --seed, --envs, --timesteps apply on top")
     tr.add_argument("--timesteps", type=_positive_int, help="total environment steps")
     tr.add_argument("--seed", type=_seed, help="training seed (default 0)")
     tr.add_argument("--envs", type=_positive_int, help="parallel environments (default 2)")
@@ -465,9 +480,7 @@ def _cmd_tune_compare(args: argparse.Namespace) -> int:
     from piratenav.rl.config import load_config
     from piratenav.rl.tune import compare, compare_table
 
-    if not Path(args.tuned).is_file():
-        raise InputError("--tuned", f"no such file: {args.tuned}")
-    tuned = load_config(str(args.tuned))
+    tuned = load_config(args.tuned, field="--tuned")
     report = compare(args.agent, tuned, seeds=args.seeds, out=args.out, timesteps=args.timesteps,
                      eval_episodes=args.eval_episodes, overrides=_assignments(args.set, "--set"),
                      verbose=not args.json, jobs=args.jobs, stochastic=args.stochastic)
@@ -502,7 +515,7 @@ def add_tune_parsers(sub: Any) -> None:
     tp.add_argument("--space", action="append", metavar="KEY=SPEC",
                     help="edit the search space: ppo.gamma=0.8:0.999, "
                          "ppo.learning_rate=1e-5,1e-4, ppo.ent_coef=off (repeatable)")
-    tp.add_argument("--seed", type=int, help="trial i trains with seed SEED+i (0)")
+    tp.add_argument("--seed", type=_seed, help="trial i trains with seed SEED+i (0)")
     tp.add_argument("--storage", help="where Ray keeps the trials' checkpoints: a path or URI every "
                                       "cluster node reaches (default OUT/ray)")
     tp.add_argument("--cpus-per-trial", type=int, help="CPUs one trial reserves (train.n_envs)")
@@ -523,15 +536,16 @@ def add_tune_parsers(sub: Any) -> None:
     cp.add_argument("agent", choices=AGENTS)
     cp.add_argument("--tuned", required=True, type=Path, metavar="CONFIG",
                     help="a config JSON (e.g. tune's best_config.json)")
-    cp.add_argument("--seeds", type=int, default=3, help="training seeds per config (3)")
-    cp.add_argument("--timesteps", type=int, help="training steps per run (default: the config's)")
-    cp.add_argument("--eval-episodes", type=int, default=50,
+    cp.add_argument("--seeds", type=_positive_int, default=3, help="training seeds per config (3)")
+    cp.add_argument("--timesteps", type=_positive_int,
+                    help="training steps per run (default: the config's)")
+    cp.add_argument("--eval-episodes", type=_positive_int, default=50,
                     help="evaluation episodes per trained policy, on fresh seeds (50)")
     cp.add_argument("--set", action="append", metavar="KEY=VALUE",
                     help="override for both configs, e.g. train.n_envs=1 (repeatable)")
     cp.add_argument("--stochastic", action="store_true",
                     help="evaluate with sampled actions (default: the policy's mean action)")
-    cp.add_argument("--jobs", type=int, default=1,
+    cp.add_argument("--jobs", type=_positive_int, default=1,
                     help="training runs at once, each in its own process (1)")
     cp.add_argument("--out", help="output folder (default runs/tune-compare/AGENT)")
     cp.add_argument("--json", action="store_true", help="print one JSON object")

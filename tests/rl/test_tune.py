@@ -104,15 +104,28 @@ def test_timelines_events_best() -> None:
 
 
 def test_cli_errors(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    (tmp_path / "torn.json").write_text('{"agent": "clamp-drive", "ppo": {')
+    (tmp_path / "other.json").write_text(load_config(
+        str(Path(__file__).resolve().parents[2] / "results" / "tune_clamp_drive" /
+            "best_config.json")).model_copy(update={"agent": "rotate"}).to_json())
     for argv in (["tune", "clamp-drive", "--population", "1"],
+                 ["tune", "clamp-drive", "--seed", "-1"],
                  ["tune", "clamp-drive", "--set", "ppo.nope=1"],
                  ["tune", "clamp-drive", "--space", "ppo.gamma=0.5:2"],
                  ["tune", "clamp-drive", "--resume", "--out", str(tmp_path / "none")],
                  ["tune", "clamp-drive", "--resume", "--population", "4"],
-                 ["tune-compare", "clamp-drive", "--tuned", str(tmp_path / "missing.json")]):
-        assert main(argv) == 2
+                 ["tune-compare", "clamp-drive", "--tuned", str(tmp_path / "missing.json")],
+                 ["tune-compare", "clamp-drive", "--tuned", str(tmp_path / "torn.json")],
+                 ["tune-compare", "clamp-drive", "--tuned", str(tmp_path / "other.json")],
+                 ["tune-compare", "clamp-drive", "--tuned", str(tmp_path / "other.json"),
+                  "--seeds", "0"]):
+        try:
+            code = main(argv)
+        except SystemExit as exc:  # argparse
+            code = int(exc.code or 0)
+        assert code == 2
         err = capsys.readouterr().err.strip()
-        assert err.startswith("piratenav: error: ") and "\n" not in err, (argv, err)
+        assert err.startswith("piratenav") and "error: " in err and "\n" not in err, (argv, err)
     assert not (tmp_path / "none").exists()
 
 

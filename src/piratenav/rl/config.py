@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import json
 import typing
+from pathlib import Path
 from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
@@ -222,12 +223,18 @@ def make_config(agent: str, overrides: dict[str, Any] | None = None,
         first = err.errors()[0]
         name = ".".join(str(p) for p in first["loc"])
         raise InputError(name, f"{first['msg']}; got {first.get('input')!r}") from None
+    check_config(config)
+    return config
+
+
+def check_config(config: RunConfig) -> None:
+    """The checks a field alone cannot make: env options against the agent's env, and
+    ``ppo.batch_size`` against one rollout. Errors are :class:`InputError` naming the key."""
     check_env_options(config)
     if config.ppo.batch_size > config.ppo.n_steps * config.train.n_envs:
         raise InputError("ppo.batch_size", f"must be at most ppo.n_steps * train.n_envs = "
                                            f"{config.ppo.n_steps * config.train.n_envs}; got "
                                            f"{config.ppo.batch_size}")
-    return config
 
 
 def check_env_options(config: RunConfig) -> None:
@@ -241,12 +248,40 @@ def check_env_options(config: RunConfig) -> None:
         raise InputError(f"env.{err.field}", err.message) from None
 
 
-def load_config(path: str) -> RunConfig:
-    """A saved ``config.json``."""
-    with open(path, encoding="utf-8") as fh:
-        data = json.load(fh)
+def load_config(path: str | Path, field: str | None = None) -> RunConfig:
+    """A saved :class:`RunConfig` JSON (a run's ``config.json``, PBT's ``best_config.json``).
+
+    Every problem — a missing or unreadable file, bad JSON, an unknown or out-of-range field, an
+    env option the agent's env rejects — is an :class:`InputError` named ``field`` (a CLI flag
+    such as ``--config``; default the path itself) whose message names the file and the key.
+    """
+    name = field or str(path)
+    where = "" if field is None else f"{path}: "
     try:
-        return RunConfig(**data)
+        with open(path, encoding="utf-8") as fh:
+            data = json.load(fh)
+    except FileNotFoundError:
+        raise InputError(name, f"no such file: {path}") from None
+    except IsADirectoryError:
+        raise InputError(name, f"{path} is a folder, not a config file") from None
+    except OSError as err:
+        raise InputError(name, f"cannot read {path}: {err.strerror or err}") from None
+    except UnicodeDecodeError:
+        raise InputError(name, f"{where}not a JSON text file") from None
+    except json.JSONDecodeError as err:
+        raise InputError(name, f"{where}not valid JSON ({err.msg}, line {err.lineno} column "
+                               f"{err.colno})") from None
+    if not isinstance(data, dict):
+        raise InputError(name, f"{where}expected a JSON object (a RunConfig), got "
+                               f"{type(data).__name__}")
+    try:
+        config = RunConfig(**data)
     except ValidationError as err:
         first = err.errors()[0]
-        raise InputError(str(path), f"{'.'.join(str(p) for p in first['loc'])}: {first['msg']}") from None
+        loc = ".".join(str(p) for p in first["loc"]) or "config"
+        raise InputError(name, f"{where}{loc}: {first['msg']}") from None
+    try:
+        check_config(config)
+    except InputError as err:
+        raise InputError(name, f"{where}{err.field}: {err.message}") from None
+    return config

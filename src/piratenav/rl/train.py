@@ -26,11 +26,14 @@ import shutil
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from piratenav.errors import InputError
 from piratenav.rl.config import RunConfig, load_config
 from piratenav.rl.metrics import COLUMNS, episode_row, format_row, read_episodes, summarise
+
+if TYPE_CHECKING:
+    from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 
 CONFIG = "config.json"
 EPISODES = "episodes.csv"
@@ -73,17 +76,25 @@ def latest_checkpoint(run_dir: Path) -> tuple[Path, dict[str, Any]] | None:
     return ckpt, state
 
 
-def _algo(config: RunConfig) -> Any:
+def algorithm_class(config: RunConfig) -> type[OnPolicyAlgorithm]:
+    """The SB3 algorithm class that trains ``config``: sb3-contrib's ``RecurrentPPO`` for
+    ``policy.model=lstm``, SB3's ``PPO`` otherwise."""
     if config.policy.model == "lstm":
         from sb3_contrib import RecurrentPPO
 
-        return RecurrentPPO
+        return RecurrentPPO  # type: ignore[no-any-return]
     from stable_baselines3 import PPO
 
     return PPO
 
 
-def _hyper(config: RunConfig) -> dict[str, Any]:
+def hyperparameters(config: RunConfig) -> dict[str, Any]:
+    """The keyword arguments ``config.ppo`` gives the algorithm's constructor (or, as
+    ``custom_objects`` of ``load``, a saved model, so a restored model runs under *these* values).
+
+    ``log_std_init`` is not among them: it belongs to the policy (see
+    :func:`piratenav.rl.policies.policy_spec`).
+    """
     p = config.ppo
     return {"learning_rate": p.learning_rate, "n_steps": p.n_steps, "batch_size": p.batch_size,
             "n_epochs": p.n_epochs, "gamma": p.gamma, "gae_lambda": p.gae_lambda,
@@ -93,6 +104,9 @@ def _hyper(config: RunConfig) -> dict[str, Any]:
 
 @dataclass
 class TrainResult:
+    """What :func:`train` returns: the run, its step count and wall time (all sessions), the
+    training episodes logged, whether the success-rate target stopped it, and ``summary.json``."""
+
     run_dir: Path
     timesteps: int
     wall_time: float
@@ -243,7 +257,7 @@ def train(config: RunConfig | None, run_dir: str | Path, resume: bool = False,
     if resume:
         if not (run_dir / CONFIG).exists():
             raise InputError("--resume", f"{run_dir} is not a run directory (no {CONFIG})")
-        saved = load_config(str(run_dir / CONFIG))
+        saved = load_config(run_dir / CONFIG, field="--resume")
         if config is not None and config != saved:
             raise InputError("--resume", "takes the run's saved config; drop the other options")
         config = saved
@@ -282,15 +296,15 @@ def train(config: RunConfig | None, run_dir: str | Path, resume: bool = False,
             venv.training = True
         else:
             venv = VecNormalize(venv, norm_obs=False, norm_reward=True, gamma=config.ppo.gamma)
-    algo = _algo(config)
+    algo = algorithm_class(config)
     policy, policy_kwargs = policy_spec(config.policy, config.ppo.log_std_init)
     if ckpt is not None:
         model = algo.load(str(ckpt / "model.zip"), env=venv, device=config.train.device,
-                          custom_objects=_hyper(config))
+                          custom_objects=hyperparameters(config))
         model.num_timesteps = int(state["timesteps"])
     else:
         model = algo(policy, venv, policy_kwargs=policy_kwargs, seed=config.train.seed,
-                     device=config.train.device, verbose=verbose, **_hyper(config))
+                     device=config.train.device, verbose=verbose, **hyperparameters(config))
     session = run_dir / "logs" / f"session-{state['resume']}"
     model.set_logger(configure(str(session), ["csv", "tensorboard"] + (["stdout"] if verbose else [])))
     callback = _callbacks(run_dir, config, state, t0)

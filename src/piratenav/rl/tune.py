@@ -47,11 +47,11 @@ accepted by ``load_config``), ``pbt.png`` (figs. A.1–A.3), ``summary.json`` an
 :func:`compare` is ``piratenav tune-compare``: the baseline (Table 6.1's previous-work column)
 and a tuned config trained on the same seeds and evaluated on fresh seeds (Table 6.2).
 
-This module adapts :mod:`piratenav.rl.train`'s pieces (``make_train_vec_env``, ``policy_spec``,
-``save_checkpoint``, ``latest_checkpoint`` and the private ``_algo`` / ``_hyper``) instead of
-calling :func:`~piratenav.rl.train.train`: PBT needs one iteration at a time with the env kept
-alive between iterations, and a restore that applies *new* hyperparameters to someone else's
-weights (:func:`build_model`).
+This module builds on :mod:`piratenav.rl.train`'s public pieces (``algorithm_class``,
+``hyperparameters``, ``save_checkpoint``, ``latest_checkpoint``), with ``make_train_vec_env`` and
+``policy_spec``, instead of calling :func:`~piratenav.rl.train.train`: PBT needs one iteration at
+a time with the env kept alive between iterations, and a restore that applies *new*
+hyperparameters to someone else's weights (:func:`build_model`).
 """
 
 from __future__ import annotations
@@ -344,7 +344,7 @@ def build_model(config: RunConfig, session: int = 0, checkpoint: Path | None = N
 
     from piratenav.rl.envs import make_train_vec_env
     from piratenav.rl.policies import policy_spec
-    from piratenav.rl.train import _algo, _hyper, latest_checkpoint
+    from piratenav.rl.train import algorithm_class, hyperparameters, latest_checkpoint
 
     torch.set_num_threads(config.train.torch_threads or max(1, os.cpu_count() or 1))
     found = latest_checkpoint(checkpoint) if checkpoint is not None else None
@@ -361,17 +361,17 @@ def build_model(config: RunConfig, session: int = 0, checkpoint: Path | None = N
                 venv.gamma = config.ppo.gamma  # a clone may discount differently
             else:
                 venv = VecNormalize(venv, norm_obs=False, norm_reward=True, gamma=config.ppo.gamma)
-        algo = _algo(config)
+        algo = algorithm_class(config)
         if found is not None:
             ckpt, state = found
             model = algo.load(str(ckpt / "model.zip"), env=venv, device=config.train.device,
-                              custom_objects=_hyper(config))
+                              custom_objects=hyperparameters(config))
             model.num_timesteps = int(state["timesteps"])
             model.set_random_seed(config.train.seed * 4099 + session)
         else:
             policy, policy_kwargs = policy_spec(config.policy, config.ppo.log_std_init)
             model = algo(policy, venv, policy_kwargs=policy_kwargs, seed=config.train.seed,
-                         device=config.train.device, verbose=0, **_hyper(config))
+                         device=config.train.device, verbose=0, **hyperparameters(config))
     except BaseException:
         venv.close()
         raise

@@ -1,0 +1,144 @@
+"""piratenav.rl.train's public helpers and ``piratenav train --config FILE``."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from piratenav.cli import main
+from piratenav.errors import InputError
+from piratenav.rl.config import RunConfig, load_config, make_config
+from piratenav.rl.train import algorithm_class, hyperparameters
+
+ROOT = Path(__file__).resolve().parents[2]
+#: PBT's output on this machine (results/tune_clamp_drive/README.md).
+BEST_CONFIG = ROOT / "results" / "tune_clamp_drive" / "best_config.json"
+
+#: A tiny clamp-drive config (as tests/rl/test_rl.py's): short segments and episodes, one
+#: 64-step rollout per iteration, one epoch.
+TINY = {"env.segment_length": [6, 6], "env.max_episode_seconds": 4.0, "ppo.n_steps": 64,
+        "ppo.batch_size": 32, "ppo.n_epochs": 1, "train.n_envs": 1, "train.timesteps": 128,
+        "train.checkpoint_every": 64}
+
+
+def _write(path: Path, config: RunConfig) -> Path:
+    path.write_text(config.to_json() + "\n", encoding="utf-8")
+    return path
+
+
+# ---- algorithm_class / hyperparameters ---------------------------------------------------------
+def test_algorithm_class_and_hyperparameters() -> None:
+    import inspect
+
+    from sb3_contrib import RecurrentPPO
+    from stable_baselines3 import PPO
+
+    config = make_config("clamp-drive", {"ppo.learning_rate": 3e-4, "ppo.gamma": 0.9,
+                                         "ppo.target_kl": 0.05})
+    assert algorithm_class(config) is PPO
+    assert algorithm_class(make_config("clamp-drive", {"policy.model": "new-cnn"})) is PPO
+    assert algorithm_class(make_config("clamp-drive", {"policy.model": "lstm"})) is RecurrentPPO
+    hp = hyperparameters(config)
+    assert hp["learning_rate"] == 3e-4 and hp["gamma"] == 0.9 and hp["target_kl"] == 0.05
+    assert hp["n_steps"] == config.ppo.n_steps and hp["gae_lambda"] == config.ppo.gae_lambda
+    for algo in (PPO, RecurrentPPO):  # every key is a constructor argument of both
+        assert set(hp) <= set(inspect.signature(algo.__init__).parameters)
+
+
+# ---- train --config ----------------------------------------------------------------------------
+def test_best_config_of_the_tuning_run_is_accepted() -> None:
+    """results/tune_clamp_drive/best_config.json is what ``train --config`` starts from."""
+    best = load_config(BEST_CONFIG, field="--config")
+    assert best.agent == "clamp-drive"
+    over = make_config(best.agent, {"train.seed": 4, "train.timesteps": 500,
+                                    "ppo.gamma": 0.95}, base=best)
+    assert over.ppo.learning_rate == best.ppo.learning_rate and over.ppo.gamma == 0.95
+    assert over.train.seed == 4 and over.train.timesteps == 500
+    assert over.ppo.n_steps == best.ppo.n_steps == 512 and over.train.n_envs == 1
+    # hparams on top of a file reseeds the five Table 6.1 fields (as for a default config)
+    assert make_config(best.agent, {"hparams": "previous"}, base=best).ppo.learning_rate == 5e-5
+
+
+def test_train_from_config_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """The agent comes from the file; --set, --seed, --envs and --timesteps apply on top."""
+    file = _write(tmp_path / "best_config.json",
+                  make_config("clamp-drive", {**TINY, "ppo.learning_rate": 1e-3,
+                                              "ppo.clip_range": 0.15, "train.n_envs": 2}))
+    out = tmp_path / "run"
+    assert main(["train", "--config", str(file), "--timesteps", "64", "--seed", "3", "--envs",
+                 "1", "--set", "ppo.gamma=0.9", "--out", str(out), "--no-progress"]) == 0
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert summary["run"] == str(out) and summary["agent"] == "clamp-drive"
+    assert summary["timesteps"] == 64
+    saved = load_config(out / "config.json")
+    assert saved.ppo.learning_rate == 1e-3 and saved.ppo.clip_range == 0.15  # from the file
+    assert saved.ppo.gamma == 0.9 and saved.train.seed == 3 and saved.train.n_envs == 1
+    assert saved.train.timesteps == 64 and saved.env["segment_length"] == [6, 6]
+    assert (out / "model.zip").is_file()
+
+
+def test_train_config_with_the_same_agent_given(tmp_path: Path,
+                                                capsys: pytest.CaptureFixture[str]) -> None:
+    """An explicit AGENT equal to the file's is accepted (the next error is the bad --set)."""
+    file = _write(tmp_path / "c.json", make_config("clamp-drive", TINY))
+    assert main(["train", "clamp-drive", "--config", str(file), "--set", "ppo.nope=1",
+                 "--out", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("piratenav: error: ppo.nope:"), err
+    assert not (tmp_path / "run").exists()
+
+
+@pytest.mark.parametrize("case, field", [
+    ("missing", "--config"), ("folder", "--config"), ("not-json", "--config"),
+    ("not-object", "--config"), ("bad-value", "--config"), ("unknown-key", "--config"),
+    ("bad-env-option", "--config"), ("other-agent", "agent"), ("with-resume", "--config"),
+])
+def test_train_config_bad_input_one_line(case: str, field: str, tmp_path: Path,
+                                         capsys: pytest.CaptureFixture[str]) -> None:
+    good = make_config("clamp-drive", TINY)
+    data = json.loads(good.to_json())
+    file = tmp_path / "c.json"
+    extra: list[str] = []
+    if case == "missing":
+        file = tmp_path / "nope.json"
+    elif case == "folder":
+        file = tmp_path
+    elif case == "not-json":
+        file.write_text("{\"agent\": \"clamp-drive\",")
+    elif case == "not-object":
+        file.write_text("[1, 2]")
+    elif case == "bad-value":
+        data["ppo"]["gamma"] = 3
+        file.write_text(json.dumps(data))
+    elif case == "unknown-key":
+        data["ppo"]["lr"] = 1e-4
+        file.write_text(json.dumps(data))
+    elif case == "bad-env-option":
+        data["env"]["bogus"] = 1
+        file.write_text(json.dumps(data))
+    elif case == "other-agent":
+        _write(file, good)
+        extra = ["enter-turn"]
+    elif case == "with-resume":
+        _write(file, good)
+        extra = ["--resume", str(tmp_path / "run")]
+    out = tmp_path / "out"
+    assert main(["train", *extra, "--config", str(file), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith(f"piratenav: error: {field}: "), err
+    if field == "--config" and case != "with-resume":
+        assert str(file) in err
+    assert not out.exists()
+
+
+def test_load_config_names_the_field(tmp_path: Path) -> None:
+    bad = tmp_path / "config.json"
+    bad.write_text("{}")
+    with pytest.raises(InputError) as err:
+        load_config(bad)
+    assert err.value.field == str(bad) and "agent" in err.value.message
+    with pytest.raises(InputError) as err:
+        load_config(bad, field="--tuned")
+    assert err.value.field == "--tuned" and str(bad) in err.value.message
