@@ -14,6 +14,7 @@ from piratenav.pipes.generate import generate
 from piratenav.pipes.presets import preset
 from piratenav.robot import names
 from piratenav.sim import World, build_world, health_check
+from piratenav.sim.world import TIMESTEP
 
 BACK, FRONT = slice(0, 3), slice(3, 6)
 
@@ -39,7 +40,8 @@ def straight() -> World:
 
 def test_world_options_and_names(straight: World) -> None:
     m = straight.model
-    assert m.opt.timestep == pytest.approx(0.002)
+    assert m.opt.timestep == pytest.approx(TIMESTEP)
+    assert 0.05 / TIMESTEP == pytest.approx(round(0.05 / TIMESTEP))  # whole steps per 20 Hz
     assert m.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
     assert m.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     np.testing.assert_allclose(m.opt.gravity, [0, 0, -9.81])

@@ -49,7 +49,7 @@ from piratenav.pipes.network import PipeNetwork
 from piratenav.robot import names as N
 from piratenav.sim.camera import CameraConfig
 from piratenav.sim.sensors import SensorReading, Sensors, euler_xyz
-from piratenav.sim.world import World, build_world
+from piratenav.sim.world import TIMESTEP, World, build_world
 
 CfgT = TypeVar("CfgT", bound=EnvConfig)
 GoalT = TypeVar("GoalT")
@@ -357,7 +357,7 @@ class PirateEnv(gym.Env[dict[str, np.ndarray], np.ndarray], Generic[CfgT]):
             raise InputError("render_mode", f"must be None or 'rgb_array', got {render_mode!r}")
         self.config: CfgT = parse_config(self.config_type, kwargs)  # type: ignore[assignment]
         self.render_mode = render_mode
-        self.metadata = {**self.metadata, "render_fps": round(1.0 / (self.config.substeps * 0.002))}
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / (self.config.substeps * TIMESTEP))}
         self.task = self.task_type(self.config)
         self.observation_space = self.task.observation_space
         self.action_space = self.task.action_space

@@ -17,6 +17,7 @@ from typing import Any, Literal, TypeVar
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from piratenav.errors import InputError
+from piratenav.sim.world import TIMESTEP
 
 StartOrientation = Literal["random", "horizontal", "up", "down"]
 DriveActionSpace = Literal["9", "9-backward", "10", "12"]
@@ -67,7 +68,8 @@ class RewardWeights(_Frozen):
 class EnvConfig(_Frozen):
     """What every sub-policy environment shares (§5.3, §4.3.1)."""
 
-    #: Control period (s); the physics (dt 0.002 s) steps ``control_dt / dt`` times per step.
+    #: Control period (s); the physics (dt :data:`~piratenav.sim.world.TIMESTEP`) steps
+    #: ``control_dt / dt`` times per step.
     control_dt: float = Field(default=0.05, ge=0.004, le=0.5)
     #: Episode time limit in simulated seconds (§4.3.1: "a reset is called if the agent does
     #: not reach the target in a certain amount of time"); then ``truncated`` is True.
@@ -99,12 +101,13 @@ class EnvConfig(_Frozen):
 
     @property
     def substeps(self) -> int:
-        return max(1, int(round(self.control_dt / 0.002)))
+        """Physics steps per control step (the world's timestep, :data:`~piratenav.sim.world.TIMESTEP`)."""
+        return max(1, int(round(self.control_dt / TIMESTEP)))
 
     @property
     def max_steps(self) -> int:
         """Control steps in one episode before truncation."""
-        return max(1, int(math.ceil(self.max_episode_seconds / (self.substeps * 0.002) - 1e-9)))
+        return max(1, int(math.ceil(self.max_episode_seconds / (self.substeps * TIMESTEP) - 1e-9)))
 
 
 class DriveConfig(EnvConfig):

@@ -250,6 +250,27 @@ class PipeNetwork:
         dist, i = tree.query(np.asarray(point, dtype=float))
         return Location(int(elem[i]), int(path[i]), float(s[i]), float(dist))
 
+    def locate_tangent(self, point: np.ndarray | Iterable[float]
+                       ) -> tuple[Location, np.ndarray, float]:
+        """:meth:`locate`, plus the unit centreline tangent at the nearest sample (pointing from
+        the path's start to its end) and that path's length: one k-d tree query for the
+        per-step sensors."""
+        tree, elem, path, s = self._lookup
+        tangents, lengths = self._lookup_frames
+        dist, i = tree.query(point)
+        return (Location(int(elem[i]), int(path[i]), float(s[i]), float(dist)), tangents[i],
+                float(lengths[i]))
+
+    @cached_property
+    def _lookup_frames(self) -> tuple[np.ndarray, np.ndarray]:
+        """Tangent (n, 3) and path length (n,) of each :attr:`_lookup` sample."""
+        tangents, lengths = [], []
+        for e in self.elements:
+            for c in e.centreline(LOOKUP_SPACING):
+                tangents.append(c.tangents)
+                lengths.append(np.full(len(c.points), c.length))
+        return np.vstack(tangents), np.concatenate(lengths)
+
     def locate_many(self, points: np.ndarray) -> np.ndarray:
         """Element index for each row of ``points`` (vectorised :meth:`locate`)."""
         tree, elem, _, _ = self._lookup

@@ -85,8 +85,10 @@ class RobotConfig:
     wheel_friction: float = 1.2
     #: Sliding friction of the section capsules (plastic on pipe). Chosen: low, they should slide.
     body_friction: float = 0.3
-    #: Contact solref time constant. Feasibility note: 0.004 cut penetration from ~0.9 to ~0.2 mm.
-    solref_timeconst: float = 0.004
+    #: Contact solref time constant (s). Feasibility note: 0.004 cut penetration from ~0.9 to
+    #: ~0.2 mm at a 0.002 s timestep. MuJoCo raises any time constant below 2 × timestep to
+    #: 2 × timestep (its "refsafe" rule), so at the 0.0025 s timestep 0.005 is the stiffest.
+    solref_timeconst: float = 0.005
 
     # ---- joints ---------------------------------------------------------------------------
     #: Range of every bending joint, ±. Chosen: the apex needs 1.78 rad in a 0.12 m pipe plus the
@@ -97,7 +99,7 @@ class RobotConfig:
     #: Passive damping of every robot joint (N·m·s/rad). Chosen: a geared motor's friction.
     joint_damping: float = 0.05
     #: Reflected rotor inertia of the joint drives (kg·m²). Chosen: geared DC motor; also
-    #: keeps the light links stable at dt = 0.002.
+    #: keeps the light links stable at dt = 0.002–0.0025.
     joint_armature: float = 0.002
     #: Position-servo stiffness (N·m/rad). Feasibility note: kp ~8.
     servo_kp: float = 8.0

@@ -9,13 +9,13 @@ of §4.2, and — when a camera is attached — the 64×64 depth image and its c
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
 from piratenav.pipes.elements import reference_perpendicular
-from piratenav.pipes.network import LOOKUP_SPACING
 from piratenav.pipes.planning import ExplorationTracker
 from piratenav.robot import names as N
 from piratenav.sim.camera import CameraConfig, DepthCamera, colorize
@@ -68,6 +68,23 @@ def roll_angle(axis: np.ndarray, up: np.ndarray) -> float:
     return float(np.arctan2(np.dot(np.cross(ref, u), axis), np.dot(ref, u)))
 
 
+def _roll_angle(ax: float, ay: float, az: float, ux: float, uy: float, uz: float) -> float:
+    """:func:`roll_angle` on plain floats (called every control step; numpy's per-call cost on
+    3-vectors was most of the sensors' time)."""
+    if abs(az) < 0.5:  # reference_perpendicular: +Z for horizontal axes, +X for vertical ones
+        rx, ry, rz = -az * ax, -az * ay, 1.0 - az * az
+    else:
+        rx, ry, rz = 1.0 - ax * ax, -ax * ay, -ax * az
+    rn = math.sqrt(rx * rx + ry * ry + rz * rz)
+    rx, ry, rz = rx / rn, ry / rn, rz / rn
+    k = ux * ax + uy * ay + uz * az
+    ux, uy, uz = ux - k * ax, uy - k * ay, uz - k * az
+    if ux * ux + uy * uy + uz * uz < 1e-18:
+        return 0.0
+    cx, cy, cz = ry * uz - rz * uy, rz * ux - rx * uz, rx * uy - ry * ux
+    return math.atan2(cx * ax + cy * ay + cz * az, rx * ux + ry * uy + rz * uz)
+
+
 class Sensors:
     """Reads a :class:`SensorReading` from ``world`` each call; keeps the exploration record."""
 
@@ -92,17 +109,15 @@ class Sensors:
     def pose(self) -> PipePose:
         """The front tip's :class:`PipePose`."""
         d = self.world.data
-        front = d.site_xpos[self._front_site]
-        loc = self.world.network.locate(front)
-        element = self.world.network.elements[loc.element]
-        path = element.centreline(LOOKUP_SPACING)[loc.path]
-        k = min(int(np.searchsorted(path.arclength, loc.s)), len(path.arclength) - 1)
-        tangent = path.tangents[k]
-        mat = d.cam_xmat[self._camera_id].reshape(3, 3)
-        forward, up = -mat[:, 2], mat[:, 1]
-        axis = tangent if np.dot(tangent, forward) >= 0 else -tangent
-        return PipePose(loc.element, loc.path, loc.s, loc.s / max(path.length, 1e-9), loc.distance,
-                        axis.copy(), roll_angle(axis, up))
+        loc, tangent, length = self.world.network.locate_tangent(d.site_xpos[self._front_site])
+        mat = d.cam_xmat[self._camera_id]  # row-major 3x3: forward = -column 2, up = column 1
+        fx, fy, fz = -mat[2], -mat[5], -mat[8]
+        tx, ty, tz = float(tangent[0]), float(tangent[1]), float(tangent[2])
+        if tx * fx + ty * fy + tz * fz < 0.0:
+            tx, ty, tz = -tx, -ty, -tz
+        axis = np.array([tx, ty, tz])
+        return PipePose(loc.element, loc.path, loc.s, loc.s / max(length, 1e-9), loc.distance,
+                        axis, _roll_angle(tx, ty, tz, float(mat[1]), float(mat[4]), float(mat[7])))
 
     def read(self, with_image: bool = True) -> SensorReading:
         d = self.world.data
@@ -122,8 +137,8 @@ class Sensors:
             wheel_positions=wheels,
             module_quats=d.xquat[self._sections].copy(),
             front=pose,
-            clamp_back=float(np.linalg.norm(wheels[0] - wheels[2])),
-            clamp_front=float(np.linalg.norm(wheels[3] - wheels[5])),
+            clamp_back=math.dist(wheels[0], wheels[2]),
+            clamp_front=math.dist(wheels[3], wheels[5]),
             visited=frozenset(self.tracker.visited),
             exploration=self.tracker.fraction,
             depth=depth,
