@@ -436,6 +436,7 @@ def _assignments(items: list[str] | None, flag: str) -> dict[str, Any]:
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
+    from piratenav.rl.config import load_config
     from piratenav.rl.tune import DEFAULT_OUT, TuneSettings, run_tune
 
     space: dict[str, str] = {}
@@ -452,16 +453,25 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     if args.resume:
         extra = [f"--{k.replace('_', '-')}" for k, v in given.items() if v is not None]
         extra += [flag for flag, v in (("--set", args.set), ("--space", args.space),
+                                       ("--config", args.config),
                                        ("--async", args.asynchronous)) if v]
         if extra:
             raise InputError("--resume", "continues the run with its saved settings (only "
                                          "--address may change); drop " + ", ".join(extra))
         settings = TuneSettings(agent=args.agent, out=out)
     else:
+        base = None
+        if args.config is not None:
+            base = load_config(args.config, field="--config")
+            if base.agent != args.agent:
+                raise InputError("--config", f"{args.config} is a config of {base.agent}, not "
+                                             f"{args.agent}")
+        # population / perturbation interval left out (None): the config's tune group's
         defaults = TuneSettings(agent=args.agent)
         settings = TuneSettings(
             agent=args.agent, out=out, overrides=_assignments(args.set, "--set"),
             space_edits=space, synch=not args.asynchronous,
+            config=None if base is None else base.model_dump(mode="json"),
             **{k: (v if v is not None else getattr(defaults, k)) for k, v in given.items()})
     outcome = run_tune(settings, resume=args.resume, address=args.address, verbose=not args.quiet)
     print(json.dumps({"out": str(outcome.out), "best": outcome.best,
@@ -499,9 +509,11 @@ def add_tune_parsers(sub: Any) -> None:
     tp = sub.add_parser("tune", help="population based training of a sub-policy's PPO "
                                      "hyperparameters with Ray Tune (§5.4, Table 5.1)")
     tp.add_argument("agent", choices=AGENTS)
-    tp.add_argument("--population", type=int, help="trials trained side by side (12)")
+    tp.add_argument("--population", type=int,
+                    help="trials trained side by side (default: the config's tune.population, 12)")
     tp.add_argument("--perturbation-interval", type=int, metavar="ITERS",
-                    help="compare and perturb every ITERS PPO iterations (50)")
+                    help="compare and perturb every ITERS PPO iterations (default: the config's "
+                         "tune.perturbation_interval, 50)")
     tp.add_argument("--iterations", type=int, help="PPO iterations per trial (400); one iteration "
                                                    "= ppo.n_steps x train.n_envs env steps")
     tp.add_argument("--address", metavar="RAY_ADDRESS",
@@ -510,10 +522,14 @@ def add_tune_parsers(sub: Any) -> None:
     tp.add_argument("--out", help="output folder (default runs/tune/AGENT)")
     tp.add_argument("--resume", action="store_true",
                     help="continue the killed or interrupted run in --out where it stopped")
+    tp.add_argument("--config", type=Path, metavar="FILE",
+                    help="start from a saved RunConfig JSON (its tune group: the search space); "
+                         "--set and --space apply on top")
     tp.add_argument("--set", action="append", metavar="KEY=VALUE",
-                    help="config override for every trial, e.g. train.n_envs=1 (repeatable)")
+                    help="config override for every trial, e.g. train.n_envs=1, or of the search "
+                         "space, e.g. tune.space.ppo.gamma=0.8:0.999 (repeatable)")
     tp.add_argument("--space", action="append", metavar="KEY=SPEC",
-                    help="edit the search space: ppo.gamma=0.8:0.999, "
+                    help="edit the config's search space once more: ppo.gamma=0.8:0.999, "
                          "ppo.learning_rate=1e-5,1e-4, ppo.ent_coef=off (repeatable)")
     tp.add_argument("--seed", type=_seed, help="trial i trains with seed SEED+i (0)")
     tp.add_argument("--storage", help="where Ray keeps the trials' checkpoints: a path or URI every "

@@ -13,6 +13,7 @@ import subprocess
 import sys
 import time
 import zipfile
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -70,6 +71,89 @@ def test_space_edits_and_clipping() -> None:
         assert err.value.field == "--space"
     with pytest.raises(InputError):
         Param("k", choices=())
+
+
+def test_tune_uses_the_config_space(tmp_path: Path) -> None:
+    """The searched space is the config's ``tune`` group: a ``--config`` file's, with ``--set
+    tune.*`` keys and then ``--space`` edits on top; population and perturbation interval
+    default to the group's."""
+    from piratenav.rl.config import SearchParam, make_config
+
+    file_config = make_config("clamp-drive", {"tune.space": {
+        "ppo.gamma": "0.8:0.95", "ppo.learning_rate": "1e-5,1e-4", "ppo.ent_coef": "0.005:0.01"},
+        "tune.population": 5, "tune.perturbation_interval": 7, "ppo.n_steps": 256})
+    settings = TuneSettings(
+        agent="clamp-drive", out=str(tmp_path / "t"), config=file_config.model_dump(mode="json"),
+        overrides={"tune.space.ppo.clip_range": "0.15:0.2", "train.n_envs": 1},
+        space_edits={"ppo.ent_coef": "off", "ppo.gamma": "0.85:0.9"})
+    space = settings.space()
+    assert list(space) == ["ppo.gamma", "ppo.learning_rate", "ppo.clip_range"]
+    assert (space["ppo.gamma"].low, space["ppo.gamma"].high) == (0.85, 0.9)
+    assert space["ppo.learning_rate"].choices == (1e-5, 1e-4)
+    assert (space["ppo.clip_range"].low, space["ppo.clip_range"].high) == (0.15, 0.2)
+    resolved = settings.resolved()
+    assert (resolved.population, resolved.perturbation_interval) == (5, 7)
+    resolved.check()
+    assert replace(settings, population=3).resolved().population == 3
+    run = settings.search_config()
+    assert run.ppo.n_steps == 256 and run.train.n_envs == 1
+    assert run.tune.space["ppo.gamma"] == SearchParam(low=0.85, high=0.9)
+    assert {k: p.to_dict() for k, p in space.items()} == {
+        k: p.model_dump() for k, p in run.tune.space.items()}
+    # the trials start from the same base config
+    trial = trial_run_config("clamp-drive", settings.overrides, {"ppo.gamma": 0.87}, 3,
+                             base=settings.config)
+    assert trial.ppo.n_steps == 256 and trial.ppo.gamma == 0.87 and trial.train.seed == 3
+    # the agent's defaults: Table 5.1 and 12 / 50
+    plain = TuneSettings(agent="clamp-drive").resolved()
+    assert (plain.population, plain.perturbation_interval) == (12, 50)
+    assert plain.space() == TABLE_5_1
+    # every value is checked against the rest of the config; errors name where it came from
+    small = {"ppo.n_steps": 64, "ppo.batch_size": 64, "train.n_envs": 1}
+    with pytest.raises(InputError) as err:
+        search_space("clamp-drive", fixed={**small, "tune.space.ppo.n_steps": "32,64"})
+    assert err.value.field == "tune.space.ppo.n_steps" and "batch_size" in err.value.message
+    with pytest.raises(InputError) as err:
+        search_space("clamp-drive", {"ppo.n_steps": "32,64"}, fixed=small)
+    assert err.value.field == "--space"
+    with pytest.raises(InputError) as err:
+        search_space("clamp-drive", fixed={"tune.space.ppo.gamma": "0.9:0.8"})
+    assert err.value.field == "--set tune.space.ppo.gamma"
+    with pytest.raises(InputError) as err:
+        search_space("clamp-drive", fixed={"tune.space": {}})
+    assert err.value.field == "tune.space" and "nothing left" in err.value.message
+
+
+def test_collect_writes_the_searched_space(tmp_path: Path) -> None:
+    """``best_config.json`` carries the run's space (and population, interval) in its ``tune``
+    group, so ``tune --config best_config.json`` searches the same space again."""
+    from piratenav.rl.tune import HISTORY_FILE, collect
+
+    out = tmp_path / "out"
+    out.mkdir()
+    settings = TuneSettings(
+        agent="clamp-drive", out=str(out), population=2, iterations=2,
+        overrides={"tune.space": {"ppo.learning_rate": "1e-4,5e-4"},
+                   "tune.perturbation_interval": 2, "train.n_envs": 1},
+        space_edits={"ppo.gamma": "0.9:0.95"})
+    rows = [_row("x_00000", 1, 1.0, 0), _row("x_00000", 2, 2.0, 0),
+            _row("x_00001", 1, 3.0, 0, lr=5e-4), _row("x_00001", 2, 4.0, 0, lr=5e-4)]
+    for r in rows:
+        r["ppo.gamma"] = r["sb3.gamma"] = 0.93
+    (out / HISTORY_FILE).write_text("".join(json.dumps(r) + "\n" for r in rows))
+    best, summary = collect(settings)
+    assert best["searched"] == {"ppo.learning_rate": 5e-4, "ppo.gamma": 0.93}
+    assert summary["space"] == {"ppo.learning_rate": "one of 0.0001, 0.0005",
+                                "ppo.gamma": "uniform [0.9, 0.95]"}
+    assert summary["population"] == 2 and summary["perturbation_interval"] == 2
+    config = load_config(out / "best_config.json")
+    assert config.ppo.learning_rate == 5e-4 and config.ppo.gamma == 0.93
+    assert config.train.n_envs == 1
+    assert json.loads(config.to_json())["tune"] == {
+        "population": 2, "perturbation_interval": 2,
+        "space": {"ppo.gamma": {"low": 0.9, "high": 0.95},
+                  "ppo.learning_rate": {"choices": [1e-4, 5e-4]}}}
+    assert "tune." not in best["train_command"]
 
 
 def _row(tid: str, it: int, reward: float, session: int, src: str = "", src_it: int = 0,
@@ -163,6 +247,67 @@ def test_compare_table_6_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
 
 needs_ray = pytest.mark.skipif(importlib.util.find_spec("ray") is None,
                                reason='needs ray: pip install "ray[tune]==2.61.0"')
+
+
+class _Stop(Exception):
+    pass
+
+
+@needs_ray
+def test_run_tune_hands_the_config_space_to_ray(tmp_path: Path,
+                                                monkeypatch: pytest.MonkeyPatch) -> None:
+    """``piratenav tune --config FILE --set tune.* --space ...``: the Tuner gets the config's
+    space (edited), population and perturbation interval — checked on a stand-in Tuner, so Ray
+    itself is never started."""
+    from ray import tune as ray_tune
+
+    import piratenav.rl.tune as tune_mod
+    from piratenav.rl.config import make_config
+
+    seen: dict[str, Any] = {}
+
+    class FakeTuner:
+        def __init__(self, trainable: Any, param_space: dict[str, Any], tune_config: Any,
+                     run_config: Any) -> None:
+            seen.update(param_space=param_space, tune_config=tune_config)
+
+        def fit(self) -> Any:
+            raise _Stop
+
+    monkeypatch.setattr(ray_tune, "Tuner", FakeTuner)
+    monkeypatch.setattr(tune_mod, "_init_ray", lambda address, verbose: False)
+    path = tmp_path / "agent.json"
+    path.write_text(make_config("clamp-drive", {
+        "tune.space": {"ppo.gamma": "0.8:0.95", "ppo.learning_rate": "1e-5,1e-4",
+                       "ppo.ent_coef": "0.005:0.01"},
+        "tune.population": 3, "tune.perturbation_interval": 4}).to_json())
+    out = tmp_path / "out"
+    with pytest.raises(_Stop):
+        main(["tune", "clamp-drive", "--config", str(path), "--out", str(out), "--quiet",
+              "--set", "tune.space.ppo.clip_range=0.15:0.2", "--space", "ppo.ent_coef=off"])
+    space = seen["param_space"]
+    assert sorted(k for k in space if k != "_tune") == [
+        "ppo.clip_range", "ppo.gamma", "ppo.learning_rate"]
+    assert (space["ppo.gamma"].lower, space["ppo.gamma"].upper) == (0.8, 0.95)
+    assert (space["ppo.clip_range"].lower, space["ppo.clip_range"].upper) == (0.15, 0.2)
+    assert list(space["ppo.learning_rate"].categories) == [1e-5, 1e-4]
+    assert space["_tune"]["space"]["ppo.gamma"] == {"low": 0.8, "high": 0.95}
+    assert space["_tune"]["perturbation_interval"] == 4
+    assert space["_tune"]["config"]["tune"]["population"] == 3
+    tc = seen["tune_config"]
+    assert tc.num_samples == 3
+    assert sorted(tc.scheduler._hyperparam_mutations) == [
+        "ppo.clip_range", "ppo.gamma", "ppo.learning_rate"]
+    assert tc.scheduler._perturbation_interval == 4
+    saved = json.loads((out / "tune.json").read_text())
+    assert saved["population"] == 3 and saved["perturbation_interval"] == 4
+    assert saved["config"]["tune"]["space"]["ppo.gamma"] == {"low": 0.8, "high": 0.95}
+    # --population on the command line wins over the config's
+    seen.clear()
+    with pytest.raises(_Stop):
+        main(["tune", "clamp-drive", "--config", str(path), "--out", str(tmp_path / "o2"),
+              "--quiet", "--population", "2"])
+    assert seen["tune_config"].num_samples == 2
 
 
 def _kill_group(proc: subprocess.Popen[bytes]) -> None:

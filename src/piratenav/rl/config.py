@@ -7,11 +7,15 @@ A run is described by a :class:`RunConfig` whose groups are
 * ``ppo``     — PPO hyperparameters (``ppo.learning_rate``, ``ppo.gamma``, ...),
 * ``policy``  — the policy model of §4.3.5 (``policy.model=old-cnn|new-cnn|lstm``),
 * ``train``   — run mechanics (``train.timesteps``, ``train.n_envs``, ``train.seed``, ...),
+* ``tune``    — population based training (``piratenav tune``, :mod:`piratenav.rl.tune`): the
+  population, the perturbation interval and the search space, Table 5.1 by default
+  (``tune.population=6``, ``tune.space.ppo.gamma=0.8:0.99``, ``tune.space.ppo.ent_coef=off``;
+  see :class:`TuneConfig`),
 
 and ``hparams`` picks the Table 6.1 column that seeds the five tuned PPO fields
 (``previous`` = the previous work's grid-search values, ``tuned`` = this thesis's PBT values).
 Every field is overridable with a flat dotted key (:func:`make_config`); the same keys are the
-CLI's ``--set KEY=VALUE`` and the search space of a later PBT.
+CLI's ``--set KEY=VALUE`` and the keys of the PBT search space (``tune.space``).
 
 Table 6.1 as printed has the Backturn row's gamma / lambda / entropy columns shuffled (gamma 1.14
 lies outside Table 5.1's tuning range [0.7, 0.9997], entropy 0.792 outside [0.001, 0.02]); the
@@ -22,11 +26,13 @@ values are put back in the columns whose ranges they fit: gamma 0.792, lambda 1.
 from __future__ import annotations
 
 import json
+import math
 import typing
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import (BaseModel, ConfigDict, Field, ValidationError, field_validator,
+                      model_serializer, model_validator)
 
 from piratenav.errors import InputError
 
@@ -121,6 +127,221 @@ class TrainConfig(_Frozen):
     success_window: int = Field(default=200, ge=1, le=100_000)
 
 
+# ----------------------------------------------------------------------------- PBT search space
+
+#: Largest λ SB3's GAE is given: Table 5.1 searches λ in [0.7, 1.2], the trainer of a trial gets
+#: ``min(λ, 1)`` (GAE with γλ > 1 weights far TD errors more than near ones and its advantages
+#: grow with the horizon; SB3 assumes λ ∈ [0, 1] and has no guard). A searched λ itself may not
+#: exceed ``ppo.gae_lambda``'s own bound, 1.2.
+SB3_MAX_LAMBDA = 1.0
+#: ``--set tune.space.KEY=off`` (or ``null``) stops searching KEY.
+SPACE_OFF = ("off", "none", "null", "fixed")
+#: PPO fields PBT may search (``log_std_init`` is not: it shapes a new policy only, a clone
+#: restores its donor's).
+SEARCHABLE = ("learning_rate", "gamma", "gae_lambda", "clip_range", "ent_coef", "vf_coef",
+              "max_grad_norm", "n_steps", "batch_size", "n_epochs", "target_kl")
+
+
+def sb3_value(key: str, value: Any) -> Any:
+    """The value the trainer is given for a searched ``value`` of ``key`` (λ clipped to
+    :data:`SB3_MAX_LAMBDA`; everything else as searched)."""
+    if key == "ppo.gae_lambda":
+        return min(float(value), SB3_MAX_LAMBDA)
+    return value
+
+
+class SpaceError(ValueError):
+    """A bad search-space entry; ``key`` is its flat dotted key (``ppo.gamma``)."""
+
+    def __init__(self, key: str, message: str) -> None:
+        self.key = key
+        self.message = message
+        super().__init__(f"{key}: {message}")
+
+
+class SearchParam(_Frozen):
+    """One searched field: ``choices`` (sampled uniformly, perturbed one step along the list) or
+    ``low`` < ``high`` (uniform, perturbed ×0.8 / ×1.2 and clipped back into the range).
+
+    In a JSON config: ``{"choices": [V1, ...]}`` or ``{"low": L, "high": H}`` (also accepted:
+    a list of values, or the ``--set`` spellings ``"L:H"`` and ``"V1,V2,..."``).
+    """
+
+    choices: tuple[float, ...] | None = None
+    low: float | None = None
+    high: float | None = None
+
+    @model_validator(mode="after")
+    def _one_form(self) -> SearchParam:
+        if self.choices is not None:
+            if self.low is not None or self.high is not None:
+                raise ValueError("give either choices or low and high, not both")
+            if not self.choices:
+                raise ValueError("an empty choice list; give at least one value")
+        elif self.low is None or self.high is None:
+            raise ValueError("needs choices [V1, V2, ...] or both low and high")
+        if not all(math.isfinite(v) for v in self.values):
+            raise ValueError("values must be finite numbers")
+        if self.choices is None and not self.low < self.high:  # type: ignore[operator]
+            raise ValueError(f"needs low < high, got {self.low:g}:{self.high:g}")
+        return self
+
+    @model_serializer(mode="plain")
+    def _dump(self) -> dict[str, Any]:
+        if self.choices is not None:
+            return {"choices": list(self.choices)}
+        return {"low": self.low, "high": self.high}
+
+    @property
+    def values(self) -> tuple[float, ...]:
+        """The choices, or (low, high)."""
+        if self.choices is not None:
+            return self.choices
+        return (float(self.low), float(self.high))  # type: ignore[arg-type]
+
+    def spec(self) -> str | list[float]:
+        """The ``--set tune.space.KEY=...`` spelling: ``"LOW:HIGH"`` or a list."""
+        if self.choices is not None:
+            return list(self.choices)
+        return f"{self.low!r}:{self.high!r}"
+
+    def describe(self) -> str:
+        if self.choices is not None:
+            return "one of " + ", ".join(f"{c:g}" for c in self.choices)
+        return f"uniform [{self.low:g}, {self.high:g}]"
+
+
+#: Table 5.1, the default search space (λ: see :data:`SB3_MAX_LAMBDA`).
+TABLE_5_1: dict[str, SearchParam] = {
+    "ppo.learning_rate": SearchParam(choices=(5e-6, 1e-5, 5e-5, 1e-4, 5e-4, 1e-3)),
+    "ppo.gamma": SearchParam(low=0.7, high=0.9997),
+    "ppo.gae_lambda": SearchParam(low=0.7, high=1.2),
+    "ppo.clip_range": SearchParam(low=0.1, high=0.3),
+    "ppo.ent_coef": SearchParam(low=0.001, high=0.02),
+}
+
+
+def parse_search_param(key: str, spec: Any) -> SearchParam:
+    """A search-space entry from any accepted spelling (see :class:`SearchParam`); a
+    :class:`SpaceError` naming ``key`` otherwise."""
+    expected = ('expected LOW:HIGH, V1,V2,..., a list of values, {"low": L, "high": H} or '
+                '{"choices": [V1, ...]}')
+    if isinstance(spec, SearchParam):
+        return spec
+    fields: dict[str, Any]
+    if isinstance(spec, dict):
+        fields = dict(spec)
+    elif isinstance(spec, (list, tuple)) and all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in spec):
+        fields = {"choices": tuple(float(v) for v in spec)}
+    elif isinstance(spec, (int, float)) and not isinstance(spec, bool):
+        fields = {"choices": (float(spec),)}
+    elif isinstance(spec, str):
+        text = spec.strip()
+        try:
+            if ":" in text:
+                lo, hi = text.split(":", 1)
+                fields = {"low": float(lo), "high": float(hi)}
+            else:
+                fields = {"choices": tuple(float(v) for v in text.split(",") if v.strip())}
+        except ValueError:
+            raise SpaceError(key, f"{expected}; got {spec!r}") from None
+    else:
+        raise SpaceError(key, f"{expected}; got {spec!r}")
+    try:
+        return SearchParam(**fields)
+    except ValidationError as err:
+        first = err.errors()[0]
+        if first["type"] == "extra_forbidden":
+            raise SpaceError(key, f"unknown entry {first['loc'][0]!r}; {expected}") from None
+        msg = str(first["msg"]).removeprefix("Value error, ")
+        where = ".".join(str(p) for p in first["loc"])
+        raise SpaceError(key, f"{where}: {msg}" if where else msg) from None
+
+
+def _allowed(name: str) -> tuple[Any, str]:
+    """(predicate, text) of what ``ppo.<name>`` accepts, from its field's bounds."""
+    lo: tuple[float, bool] | None = None
+    hi: tuple[float, bool] | None = None
+    for m in PPOConfig.model_fields[name].metadata:
+        if getattr(m, "ge", None) is not None:
+            lo = (float(m.ge), True)
+        elif getattr(m, "gt", None) is not None:
+            lo = (float(m.gt), False)
+        elif getattr(m, "le", None) is not None:
+            hi = (float(m.le), True)
+        elif getattr(m, "lt", None) is not None:
+            hi = (float(m.lt), False)
+
+    def ok(v: float) -> bool:
+        return ((lo is None or (v >= lo[0] if lo[1] else v > lo[0]))
+                and (hi is None or (v <= hi[0] if hi[1] else v < hi[0])))
+
+    if lo is not None and hi is not None:
+        text = f"{'[' if lo[1] else '('}{lo[0]:g}, {hi[0]:g}{']' if hi[1] else ')'}"
+    elif lo is not None:
+        text = f"{'>=' if lo[1] else '>'} {lo[0]:g}"
+    elif hi is not None:
+        text = f"{'<=' if hi[1] else '<'} {hi[0]:g}"
+    else:
+        text = "any number"
+    return ok, text
+
+
+def check_search_param(key: str, param: SearchParam) -> None:
+    """``key`` is a searchable PPO field and every value of ``param`` (as searched and as SB3
+    gets it, :func:`sb3_value`) lies in what that field accepts; a :class:`SpaceError`
+    otherwise."""
+    head, _, name = key.partition(".")
+    if head != "ppo" or name not in SEARCHABLE:
+        raise SpaceError(key, "not a searchable hyperparameter; allowed: "
+                              + ", ".join("ppo." + f for f in SEARCHABLE))
+    if PPOConfig.model_fields[name].annotation is int:
+        if param.choices is None:
+            raise SpaceError(key, "is an integer: give a list of values (V1,V2,...), not a range")
+        if not all(float(v).is_integer() for v in param.choices):
+            got = ", ".join(f"{v:g}" for v in param.choices)
+            raise SpaceError(key, f"is an integer; got {got}")
+    ok, text = _allowed(name)
+    note = (f" (Table 5.1 searches it up to 1.2; SB3 is given min(λ, {SB3_MAX_LAMBDA:g}))"
+            if key == "ppo.gae_lambda" else "")
+    labels = ([f"value {v:g}" for v in param.values] if param.choices is not None
+              else [f"low {param.low:g}", f"high {param.high:g}"])
+    for label, v in zip(labels, param.values):
+        if not (ok(v) and ok(float(sb3_value(key, v)))):
+            raise SpaceError(key, f"{label} is outside what {key} accepts: {text}{note}")
+
+
+class TuneConfig(_Frozen):
+    """Population based training (``piratenav tune``, :mod:`piratenav.rl.tune`, §5.4): the
+    population, the perturbation interval (in PPO iterations) and the search space, a mapping
+    from a flat dotted ``ppo.*`` key to a :class:`SearchParam` (default: Table 5.1).
+
+    Edited with ``--set tune.population=6``, ``--set tune.space.ppo.gamma=0.8:0.99``,
+    ``--set tune.space.ppo.learning_rate=1e-5,1e-4``, ``--set tune.space.ppo.ent_coef=off``, or
+    in a JSON config's ``"tune"`` object (whose ``"space"`` is then the whole space).
+    """
+
+    population: int = Field(default=12, ge=2, le=100_000)
+    perturbation_interval: int = Field(default=50, ge=1, le=10**7)
+    space: dict[str, SearchParam] = Field(default_factory=lambda: dict(TABLE_5_1))
+
+    @field_validator("space", mode="before")
+    @classmethod
+    def _parse_space(cls, value: Any) -> Any:
+        if not isinstance(value, dict):
+            raise ValueError(f"expected a mapping from ppo.<field> to its range or values; "
+                             f"got {type(value).__name__}")
+        return {str(k): parse_search_param(str(k), v) for k, v in value.items()}
+
+    @field_validator("space", mode="after")
+    @classmethod
+    def _check_space(cls, value: dict[str, SearchParam]) -> dict[str, SearchParam]:
+        for key, param in value.items():
+            check_search_param(key, param)
+        return value
+
+
 class RunConfig(_Frozen):
     """Everything one training run needs; saved with the run as ``config.json``."""
 
@@ -130,14 +351,21 @@ class RunConfig(_Frozen):
     ppo: PPOConfig = PPOConfig()
     policy: PolicyConfig = PolicyConfig()
     train: TrainConfig = TrainConfig()
+    #: PBT's settings and search space (absent from older config files: the defaults).
+    tune: TuneConfig = TuneConfig()
 
     @property
     def env_id(self) -> str:
         return ENV_ID[self.agent]
 
     def flat(self) -> dict[str, Any]:
-        """The config as flat dotted keys (the ``--set`` spelling)."""
-        return _flatten(self.model_dump(mode="json"))
+        """The config as flat dotted keys (the ``--set`` spelling; the search space as
+        ``tune.space.KEY`` = ``"LOW:HIGH"`` or a list of values)."""
+        data = self.model_dump(mode="json")
+        data["tune"].pop("space")
+        out = _flatten(data)
+        out.update({f"tune.space.{k}": p.spec() for k, p in self.tune.space.items()})
+        return out
 
     def to_json(self) -> str:
         return json.dumps(self.model_dump(mode="json"), indent=1, sort_keys=True)
@@ -176,6 +404,43 @@ def parse_assignment(text: str) -> tuple[str, Any]:
 
 
 _GROUPS = {"ppo": PPOConfig, "policy": PolicyConfig, "train": TrainConfig}
+_TUNE_SCALARS = ("population", "perturbation_interval")
+
+
+def _validation_error(err: ValidationError) -> tuple[str, str, bool]:
+    """(dotted field, message, whether the offending input is worth quoting) of the first
+    error; a search-space entry's error names its key (``tune.space.ppo.gamma``)."""
+    first = err.errors()[0]
+    loc = ".".join(str(p) for p in first["loc"])
+    msg = str(first["msg"])
+    cause = (first.get("ctx") or {}).get("error")
+    if isinstance(cause, SpaceError):
+        return f"{loc}.{cause.key}", cause.message, False
+    return loc, msg.removeprefix("Value error, "), not loc.startswith("tune.space")
+
+
+def _set_tune(data: dict[str, Any], key: str, rest: str, value: Any) -> None:
+    """Apply one ``tune.*`` override to the config's JSON ``data``."""
+    tune = data.setdefault("tune", {})
+    if rest in _TUNE_SCALARS or rest == "space":
+        tune[rest] = value
+        return
+    name = rest.removeprefix("space.")
+    if rest.startswith("space.") and name:
+        space = tune.get("space")
+        if space is None:
+            space = {k: p.model_dump() for k, p in TABLE_5_1.items()}
+        elif not isinstance(space, dict):
+            return  # a bad tune.space given before: its validation says so
+        space = dict(space)
+        if value is None or (isinstance(value, str) and value.strip().lower() in SPACE_OFF):
+            space.pop(name, None)
+        else:
+            space[name] = value
+        tune["space"] = space
+        return
+    raise InputError(key, "unknown option; allowed: tune.population, tune.perturbation_interval, "
+                          "tune.space.ppo.<field> (LOW:HIGH, V1,V2,... or off), tune.space")
 
 
 def make_config(agent: str, overrides: dict[str, Any] | None = None,
@@ -196,7 +461,7 @@ def make_config(agent: str, overrides: dict[str, Any] | None = None,
         data: dict[str, Any] = {
             "agent": agent, "hparams": hparams, "env": {},
             "ppo": dict(TABLE_6_1[hparams][agent]),
-            "policy": {"model": DEFAULT_MODEL[agent]}, "train": {}}
+            "policy": {"model": DEFAULT_MODEL[agent]}, "train": {}, "tune": {}}
     else:
         data = base.model_dump(mode="json")
         if "hparams" in overrides:
@@ -214,15 +479,17 @@ def make_config(agent: str, overrides: dict[str, Any] | None = None,
                 raise InputError(key, f"unknown option; allowed: "
                                       f"{', '.join(head + '.' + f for f in _GROUPS[head].model_fields)}")
             data[head][rest] = value
+        elif head == "tune" and rest:
+            _set_tune(data, key, rest, value)
         else:
             raise InputError(key, "unknown option; allowed: hparams, env.<env option>, "
-                                  "ppo.<field>, policy.<field>, train.<field>")
+                                  "ppo.<field>, policy.<field>, train.<field>, tune.<field>")
     try:
         config = RunConfig(**data)
     except ValidationError as err:
+        name, msg, quote = _validation_error(err)
         first = err.errors()[0]
-        name = ".".join(str(p) for p in first["loc"])
-        raise InputError(name, f"{first['msg']}; got {first.get('input')!r}") from None
+        raise InputError(name, f"{msg}; got {first.get('input')!r}" if quote else msg) from None
     check_config(config)
     return config
 
@@ -277,9 +544,8 @@ def load_config(path: str | Path, field: str | None = None) -> RunConfig:
     try:
         config = RunConfig(**data)
     except ValidationError as err:
-        first = err.errors()[0]
-        loc = ".".join(str(p) for p in first["loc"]) or "config"
-        raise InputError(name, f"{where}{loc}: {first['msg']}") from None
+        loc, msg, _ = _validation_error(err)
+        raise InputError(name, f"{where}{loc or 'config'}: {msg}") from None
     try:
         check_config(config)
     except InputError as err:

@@ -10,8 +10,16 @@ or one step along the learning-rate list, or with probability 0.25 drawn afresh)
 population is compared at the same iteration, as §5.4 describes. The compared mean reward per
 episode is smoothed over recent episodes as RLlib's ``episode_reward_mean`` is (see ``METRIC``).
 
-Search space (Table 5.1; editable with ``--space KEY=LOW:HIGH`` or ``KEY=V1,V2,...``; every key is
-a flat dotted key of :func:`piratenav.rl.config.make_config`):
+Search space: the agent config's ``tune.space`` (:class:`piratenav.rl.config.TuneConfig`), by
+default Table 5.1; every key is a flat dotted ``ppo.*`` key of
+:func:`piratenav.rl.config.make_config`, every entry a list (``V1,V2,...``) or a uniform range
+(``LOW:HIGH``). It is edited like any other config field —
+``--set tune.space.ppo.gamma=0.8:0.99``, ``--set tune.space.ppo.learning_rate=1e-5,1e-4``,
+``--set tune.space.ppo.ent_coef=off``, or the ``"tune"`` object of a JSON config given with
+``--config FILE`` — and ``--space KEY=SPEC`` edits it once more on top. ``tune.population`` and ``tune.perturbation_interval`` (12 and 50) are the
+defaults of ``--population`` and ``--perturbation-interval``. A bad entry (an unknown key, low ≥
+high, an empty list, a value the field does not accept) is one :class:`InputError` line naming
+the key. Defaults:
 
 ================== ===================================== ==========================
 key                Table 5.1                             SB3 gets
@@ -27,9 +35,11 @@ ppo.ent_coef       uniform [0.001, 0.02]                 the value
 λ is searched over Table 5.1's [0.7, 1.2] (so PBT's perturbations behave as in the thesis), but
 the trainer is given ``min(λ, 1.0)``: GAE with γλ > 1 weights far-future TD errors more than near
 ones and its advantages grow without bound with the horizon, and SB3 (whose GAE assumes
-λ ∈ [0, 1]) has no guard. Both the searched and the applied value are in every result row and in
-``best.json``; ``best_config.json`` holds the applied one. Perturbed values are clipped back into
-their range (a perturbed γ of 0.9997 · 1.2 would otherwise exceed 1).
+λ ∈ [0, 1]) has no guard. A searched λ may not exceed 1.2 (``ppo.gae_lambda``'s own bound).
+Both the searched and the applied value are in every result row and in ``best.json``;
+``best_config.json`` holds the applied one (and, in its ``tune`` group, the space the run
+searched). Perturbed values are clipped back into their range (a perturbed γ of 0.9997 · 1.2
+would otherwise exceed 1).
 
 Each trial checkpoints its SB3 model (and the VecNormalize statistics) in the trainer's own
 checkpoint layout (``config.json``, ``checkpoints/latest.json``, ``checkpoints/ckpt-N/``, see
@@ -70,7 +80,17 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from piratenav.errors import InputError
-from piratenav.rl.config import AGENTS, RunConfig, make_config
+from piratenav.rl.config import (
+    AGENTS,
+    SB3_MAX_LAMBDA,
+    SPACE_OFF,
+    RunConfig,
+    SearchParam,
+    TuneConfig,
+    make_config,
+    sb3_value,
+)
+from piratenav.rl.config import TABLE_5_1 as _TABLE_5_1
 
 try:  # Ray is needed to tune, not to import this module (its search space, outputs, compare)
     from ray.tune import Callback as _TuneCallback
@@ -86,13 +106,11 @@ METRIC = "episode_reward_mean"
 SMOOTH_EPISODES = 100
 #: PBT's clock: PPO iterations (one rollout + update).
 TIME_ATTR = "iteration"
-#: Thesis defaults (§5.4, app. A).
-POPULATION = 12
-PERTURBATION_INTERVAL = 50
+#: Thesis defaults (§5.4, app. A): those of the config's ``tune`` group.
+POPULATION: int = TuneConfig.model_fields["population"].default
+PERTURBATION_INTERVAL: int = TuneConfig.model_fields["perturbation_interval"].default
 #: Figs. A.1–A.3 run to a few hundred iterations (best windows at 200–350).
 ITERATIONS = 400
-#: Largest λ SB3's GAE is given (see the module doc).
-SB3_MAX_LAMBDA = 1.0
 #: Where results go unless ``--out`` says otherwise.
 DEFAULT_OUT = "runs/tune"
 
@@ -152,15 +170,14 @@ class Param:
             return {"choices": list(self.choices)}
         return {"low": self.low, "high": self.high}
 
+    @classmethod
+    def from_search(cls, key: str, param: SearchParam) -> Param:
+        """The config's search-space entry ``param`` of ``key``."""
+        return cls(key, param.low, param.high, param.choices)
 
-#: Table 5.1.
-TABLE_5_1: dict[str, Param] = {
-    "ppo.learning_rate": Param("ppo.learning_rate", choices=(5e-6, 1e-5, 5e-5, 1e-4, 5e-4, 1e-3)),
-    "ppo.gamma": Param("ppo.gamma", 0.7, 0.9997),
-    "ppo.gae_lambda": Param("ppo.gae_lambda", 0.7, 1.2),
-    "ppo.clip_range": Param("ppo.clip_range", 0.1, 0.3),
-    "ppo.ent_coef": Param("ppo.ent_coef", 0.001, 0.02),
-}
+
+#: Table 5.1: the default ``tune.space`` of every agent's config.
+TABLE_5_1: dict[str, Param] = {k: Param.from_search(k, p) for k, p in _TABLE_5_1.items()}
 
 #: Short names for the figure, tables and result columns.
 SHORT = {"ppo.learning_rate": "lr", "ppo.gamma": "gamma", "ppo.gae_lambda": "lambda",
@@ -180,34 +197,51 @@ def parse_param(key: str, text: str) -> Param:
     return Param(key, choices=values)
 
 
-def sb3_value(key: str, value: Any) -> Any:
-    """The value the trainer is given for a searched ``value`` (λ clipped to 1)."""
-    if key == "ppo.gae_lambda":
-        return min(float(value), SB3_MAX_LAMBDA)
-    return value
+def search_config(agent: str, edits: dict[str, str | Param] | None = None,
+                  fixed: dict[str, Any] | None = None,
+                  base: RunConfig | None = None) -> RunConfig:
+    """The agent's config (or ``base``) with the flat dotted overrides ``fixed`` (which may
+    edit ``tune.*`` too), and then the ``--space`` ``edits`` (key → ``"LOW:HIGH"``,
+    ``"V1,V2"``, a :class:`Param`, or ``"off"`` to stop searching a key) on its ``tune.space``.
+    Errors name ``--set KEY`` for ``fixed`` and ``--space`` for ``edits``."""
+    try:
+        config = make_config(agent, dict(fixed or {}), base=base)
+    except InputError as err:
+        raise InputError(f"--set {err.field}", err.message) from None
+    sets: dict[str, Any] = {}
+    for key, spec in (edits or {}).items():
+        if isinstance(spec, Param):
+            spec = spec.to_dict()
+        elif isinstance(spec, str) and spec.strip().lower() in SPACE_OFF:
+            spec = None
+        sets[f"tune.space.{key}"] = spec
+    if sets:
+        try:
+            config = make_config(agent, sets, base=config)
+        except InputError as err:
+            key = err.field.removeprefix("tune.space.")
+            raise InputError("--space", f"{key}: {err.message}") from None
+    return config
 
 
 def search_space(agent: str, edits: dict[str, str | Param] | None = None,
-                 fixed: dict[str, Any] | None = None) -> dict[str, Param]:
-    """Table 5.1 with ``edits`` (key → ``"LOW:HIGH"``, ``"V1,V2"``, a :class:`Param`, or
-    ``"off"`` to stop searching a key); every bound is checked against the agent's config."""
-    space = dict(TABLE_5_1)
-    for key, spec in (edits or {}).items():
-        if isinstance(spec, str) and spec.strip().lower() in ("off", "none", "fixed"):
-            space.pop(key, None)
-            continue
-        space[key] = spec if isinstance(spec, Param) else parse_param(key, spec)
+                 fixed: dict[str, Any] | None = None,
+                 base: RunConfig | None = None) -> dict[str, Param]:
+    """The searched :class:`Param` s: ``tune.space`` of :func:`search_config` (by default
+    Table 5.1); every value, as SB3 gets it, is checked against the rest of that config."""
+    config = search_config(agent, edits, fixed, base)
+    space = {k: Param.from_search(k, p) for k, p in config.tune.space.items()}
     if not space:
-        raise InputError("--space", "nothing left to search")
+        raise InputError("--space" if edits else "tune.space", "nothing left to search")
     for key, param in space.items():
-        if not key.startswith("ppo."):
-            raise InputError("--space", f"{key}: only ppo.* hyperparameters are searched")
+        field = "--space" if key in (edits or {}) else f"tune.space.{key}"
         values = param.choices if param.choices is not None else (param.low, param.high)
         for v in values:
             try:
-                make_config(agent, {**(fixed or {}), key: sb3_value(key, v)})
+                make_config(agent, {key: sb3_value(key, v)}, base=config)
             except InputError as err:
-                raise InputError("--space", f"{key}={v:g}: {err.message}") from None
+                what = err.message if err.field == key else f"{err.field} {err.message}"
+                raise InputError(field, f"{key}={v:g}: {what}") from None
     return space
 
 
@@ -232,17 +266,23 @@ class TuneSettings:
     """Everything a tuning run needs; saved as ``out/tune.json`` (``--resume`` reads it)."""
 
     agent: str
-    population: int = POPULATION
-    perturbation_interval: int = PERTURBATION_INTERVAL
+    #: None: the config's ``tune.population`` (12, §5.4).
+    population: int | None = None
+    #: None: the config's ``tune.perturbation_interval`` (50).
+    perturbation_interval: int | None = None
     iterations: int = ITERATIONS
     out: str = DEFAULT_OUT
     #: Where Ray keeps the experiment (trial checkpoints): a path or a URI (``s3://...``) every
     #: node of a cluster can reach. Default ``out/ray``.
     storage: str | None = None
-    #: Flat dotted config overrides applied to every trial (``--set``).
+    #: Flat dotted config overrides applied to every trial (``--set``; ``tune.*`` keys edit
+    #: the search space and the defaults of ``population`` / ``perturbation_interval``).
     overrides: dict[str, Any] = field(default_factory=dict)
-    #: Search space edits (``--space``): key → ``LOW:HIGH`` / ``V1,V2`` / ``off``.
+    #: Search space edits (``--space``) on top of the config's: key → ``LOW:HIGH`` /
+    #: ``V1,V2`` / ``off``.
     space_edits: dict[str, str] = field(default_factory=dict)
+    #: The config the overrides apply to, as JSON (``--config FILE``); None: the agent's defaults.
+    config: dict[str, Any] | None = None
     seed: int = 0
     #: CPUs a trial asks Ray for (default: its ``train.n_envs``).
     cpus_per_trial: int | None = None
@@ -261,9 +301,23 @@ class TuneSettings:
     fault: dict[str, Any] | None = None
     record_restores: str | None = None
 
+    def resolved(self) -> TuneSettings:
+        """These settings with ``population`` and ``perturbation_interval`` filled in from the
+        config's ``tune`` group where they are None."""
+        if self.population is not None and self.perturbation_interval is not None:
+            return self
+        tune = self.base_config().tune
+        return replace(self, population=tune.population if self.population is None
+                       else self.population,
+                       perturbation_interval=tune.perturbation_interval
+                       if self.perturbation_interval is None else self.perturbation_interval)
+
     def check(self) -> None:
         if self.agent not in AGENTS:
             raise InputError("agent", f"unknown agent {self.agent!r}; allowed: {', '.join(AGENTS)}")
+        if self.population is None or self.perturbation_interval is None:
+            self.resolved().check()
+            return
         for name, value, lo in (("--population", self.population, 2),
                                 ("--perturbation-interval", self.perturbation_interval, 1),
                                 ("--iterations", self.iterations, 1),
@@ -294,11 +348,26 @@ class TuneSettings:
         return self.storage_path.rstrip("/") + "/" + EXPERIMENT_NAME
 
     def base_config(self) -> RunConfig:
-        """The agent's config with ``overrides`` (before any searched value)."""
+        """The agent's config (or ``config``) with ``overrides`` (before any searched value)."""
+        base = RunConfig(**self.config) if self.config is not None else None
         try:
-            return make_config(self.agent, dict(self.overrides))
+            return make_config(self.agent, dict(self.overrides), base=base)
         except InputError as err:
             raise InputError(f"--set {err.field}", err.message) from None
+
+    def search_config(self) -> RunConfig:
+        """:meth:`base_config` with the ``--space`` edits and this run's population and
+        perturbation interval in its ``tune`` group: what the run searches."""
+        s = self.resolved()
+        config = search_config(self.agent, self.space_edits, self.overrides,
+                               RunConfig(**self.config) if self.config is not None else None)
+        return config.model_copy(update={"tune": config.tune.model_copy(update={
+            "population": s.population, "perturbation_interval": s.perturbation_interval})})
+
+    def space(self) -> dict[str, Param]:
+        """The searched parameters (:func:`search_space`)."""
+        return search_space(self.agent, self.space_edits, self.overrides,
+                            RunConfig(**self.config) if self.config is not None else None)
 
     def trial_cpus(self) -> int:
         return int(self.cpus_per_trial or max(1, self.base_config().train.n_envs))
@@ -313,13 +382,16 @@ class TuneSettings:
 
 
 def trial_run_config(agent: str, overrides: dict[str, Any], hp: dict[str, Any], seed: int,
-                     torch_threads: int | None = None) -> RunConfig:
-    """The trainer's config of one trial: ``overrides``, the searched values as SB3 gets them,
-    the trial's seed."""
+                     torch_threads: int | None = None,
+                     base: RunConfig | dict[str, Any] | None = None) -> RunConfig:
+    """The trainer's config of one trial: ``base`` (a config or its JSON; default the agent's)
+    with ``overrides``, the searched values as SB3 gets them, the trial's seed."""
     values = {**overrides, **{k: sb3_value(k, v) for k, v in hp.items()}, "train.seed": int(seed)}
     if torch_threads and "train.torch_threads" not in overrides:
         values["train.torch_threads"] = int(torch_threads)
-    return make_config(agent, values)
+    if isinstance(base, dict):
+        base = RunConfig(**base)
+    return make_config(agent, values, base=base)
 
 
 # ----------------------------------------------------------------------------- SB3 adapter
@@ -442,7 +514,7 @@ def pbt_trial(config: dict[str, Any]) -> None:
     #: this start of the trial (a fresh one, a clone, a pause, a crash retry or a resume)
     session = uuid.uuid4().hex[:8]
     run_config = trial_run_config(s["agent"], s["overrides"], hp, s["seed"] + index,
-                                  torch_threads=s["cpus_per_trial"])
+                                  torch_threads=s["cpus_per_trial"], base=s.get("config"))
 
     restored = tune.get_checkpoint()
     restored_from, restored_iteration, restored_sha = "", 0, ""
@@ -630,7 +702,8 @@ def prepare(settings: TuneSettings, resume: bool) -> TuneSettings:
         if not saved_path.exists():
             raise InputError("--resume", f"{out} holds no tuning run ({SETTINGS_FILE} missing)")
         saved = TuneSettings.load(saved_path)
-        return replace(saved, out=settings.out)
+        return replace(saved, out=settings.out).resolved()
+    settings = settings.resolved()
     settings.check()
     if saved_path.exists():
         raise InputError("--out", f"{out} already holds a tuning run; continue it with --resume "
@@ -643,7 +716,7 @@ def run_tune(settings: TuneSettings, resume: bool = False, address: str | None =
     """Run (or with ``resume`` continue) a PBT run; write its outputs; see the module doc."""
     settings = prepare(settings, resume)
     base = settings.base_config()
-    space = search_space(settings.agent, settings.space_edits, settings.overrides)
+    space = settings.space()
     out = Path(settings.out)
     out.mkdir(parents=True, exist_ok=True)
     if not resume:
@@ -664,6 +737,7 @@ def run_tune(settings: TuneSettings, resume: bool = False, address: str | None =
         else:
             internal = {
                 "agent": settings.agent, "overrides": dict(settings.overrides),
+                "config": settings.config,
                 "space": {k: p.to_dict() for k, p in space.items()}, "seed": settings.seed,
                 "cpus_per_trial": settings.trial_cpus(),
                 "perturbation_interval": settings.perturbation_interval,
@@ -858,8 +932,9 @@ def collect(settings: TuneSettings, extra: dict[str, Any] | None = None
             ) -> tuple[dict[str, Any], dict[str, Any]]:
     """Write ``progress.csv/json``, ``perturbations.json``, ``best.json``, ``best_config.json``,
     ``pbt.png`` and ``summary.json`` from the Ray experiment; returns (best, summary)."""
+    settings = settings.resolved()
     out = Path(settings.out)
-    space = search_space(settings.agent, settings.space_edits, settings.overrides)
+    space = settings.space()
     keys = list(space)
     timelines = trial_timelines(read_history(out), keys)
     flat = [r for tid in sorted(timelines, key=_trial_index) for r in timelines[tid]]
@@ -870,15 +945,20 @@ def collect(settings: TuneSettings, extra: dict[str, Any] | None = None
         encoding="utf-8")
     (out / "perturbations.json").write_text(json.dumps(events, indent=1) + "\n", encoding="utf-8")
     best = pick_best(timelines, keys, settings.perturbation_interval)
-    config = make_config(settings.agent, {**settings.overrides, **best["applied"]})
+    # the run's config with the best values as SB3 got them (its tune group: the space searched);
     # the trial's own seed is not a hyperparameter: the trainer's default stays
+    config = make_config(settings.agent, dict(best["applied"]), base=settings.search_config())
     (out / "best_config.json").write_text(config.to_json() + "\n", encoding="utf-8")
-    sets = {**settings.overrides, **best["applied"]}
-    best = {**best, "config": str(out / "best_config.json"),
-            "train_command": f"piratenav train {settings.agent} " + " ".join(
-                "--set " + shlex.quote(f"{k}={v}" if isinstance(v, str) else
-                                       f"{k}={json.dumps(v, separators=(',', ':'))}")
-                for k, v in sets.items()),
+    sets = {**{k: v for k, v in settings.overrides.items() if not k.startswith("tune.")},
+            **best["applied"]}
+    if settings.config is not None:  # a --config base: the file says it all
+        command = f"piratenav train --config {shlex.quote(str(out / 'best_config.json'))}"
+    else:
+        command = f"piratenav train {settings.agent} " + " ".join(
+            "--set " + shlex.quote(f"{k}={v}" if isinstance(v, str) else
+                                   f"{k}={json.dumps(v, separators=(',', ':'))}")
+            for k, v in sets.items())
+    best = {**best, "config": str(out / "best_config.json"), "train_command": command,
             "lambda_note": f"ppo.gae_lambda searched in Table 5.1's range, given to SB3 as "
                            f"min(lambda, {SB3_MAX_LAMBDA:g})"}
     (out / "best.json").write_text(json.dumps(best, indent=1) + "\n", encoding="utf-8")
