@@ -25,6 +25,8 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 SHIP = ROOT / "src" / "piratenav" / "policies" / "clamp_drive"
 THESIS_SUCCESS = 0.977
+#: The shipped model was trained before the default timestep went from 0.002 s to 0.0025 s.
+TRAINED_TIMESTEP = 0.002
 
 #: The shipped run: Table 6.1's clamp-drive column (= previous work) except a 6x learning rate
 #: (SB3's PPO default; 5e-5 with 2 048-step iterations moves the action means too slowly for a
@@ -69,6 +71,7 @@ def cmd_ship(args: argparse.Namespace) -> dict[str, Any]:
     from piratenav.rl.evaluate import evaluate
     from piratenav.rl.metrics import read_episodes, summarise
     from piratenav.rl.train import latest_checkpoint
+    from piratenav.sim.world import TIMESTEP
 
     out = Path(args.out)
     config = load_config(str(out / "config.json"))
@@ -104,6 +107,7 @@ def cmd_ship(args: argparse.Namespace) -> dict[str, Any]:
         "sessions": summary.get("sessions", 1),
         "training": summarise(rows),
         "reached_thesis_rate": reach,
+        "physics_timestep": {"training": TRAINED_TIMESTEP, "evaluation": TIMESTEP},
         "eval": {k: v for k, v in ev.items() if k != "policy"},
         "eval_deterministic": ({k: v for k, v in ev_det.items() if k != "policy"}
                                if ev_det else None),
@@ -153,6 +157,10 @@ def card_md(card: dict[str, Any]) -> str:
                      f"(`--deterministic`): success {_pct(ed['success_rate'])} — the wheel means "
                      "stay small and the sampled |a| drives the wheels (forced forward: speed = "
                      "|a|·8 rad/s), so use the default sampled actions with this policy.")
+    if card.get("physics_timestep"):
+        ts = card["physics_timestep"]
+        lines.append(f"* Physics timestep: trained at {ts['training']} s, evaluated at "
+                     f"{ts['evaluation']} s (the simulator's default since issue #3's speed work).")
     lines += [
         f"* Training: {card['timesteps']:,} steps, {card['wall_time'] / 60:.1f} min wall time on "
         f"{card['machine']} (shared with other jobs); overall training success "
