@@ -305,12 +305,27 @@ def _majorant(t: np.ndarray, b: np.ndarray, alpha: np.ndarray, beta: np.ndarray,
 
     ρ(τ)² = α τ² + 2β τ + γ; G(τ) = τ² + 2bτ + k0 − 2ρ(τ). With ρ replaced by its tangent at
     τ_k, G's upper bound is τ² + 2(b − ρ'_k) τ + k0 − 2ρ_k + 2ρ'_k τ_k; its larger root is next."""
+    t = np.array(t, dtype=_F32)  # a fresh buffer: updated in place below
+    v, rho, rp, bk = (np.empty_like(t) for _ in range(4))
     for _ in range(n):
-        v = alpha * t + beta
-        rho = np.sqrt((v + beta) * t + gamma)
-        rp = v / rho
-        bk = b - rp
-        t = np.sqrt(bk * bk - (k0 + 2.0 * (rp * t - rho))) - bk
+        # the same arithmetic as ``t = sqrt(bk² − (k0 + 2(ρ'τ − ρ))) − bk`` with ``v = ατ + β``,
+        # ``ρ = sqrt((v + β)τ + γ)``, ``ρ' = v/ρ``, ``bk = b − ρ'``, without temporaries
+        np.multiply(alpha, t, out=v)
+        v += beta
+        np.add(v, beta, out=rho)
+        rho *= t
+        rho += gamma
+        np.sqrt(rho, out=rho)
+        np.divide(v, rho, out=rp)
+        np.subtract(b, rp, out=bk)
+        rp *= t
+        rp -= rho
+        rp *= _F32(2.0)
+        rp += k0
+        np.multiply(bk, bk, out=v)
+        v -= rp
+        np.sqrt(v, out=t)
+        t -= bk
     return t
 
 

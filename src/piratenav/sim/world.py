@@ -71,8 +71,8 @@ def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class WindowConfig:
-    """Simulate only the pipe near the robot: elements whose centreline comes within ``radius``
-    of the robot's middle get collision pieces, and the model is rebuilt around the robot (state
+    """Simulate only the pipe near the robot: the collision pieces that come within ``radius`` of
+    the robot's middle (:func:`window_pieces`), and the model is rebuilt around the robot (state
     carried over) once the middle has moved ``shift`` from where the window was centred.
 
     MuJoCo updates every static geom each step, so a 50-element network steps about twice as
@@ -252,7 +252,7 @@ class World:
         :class:`WindowConfig`); True when it did."""
         assert self.window is not None and self.window_centre is not None
         middle = self.data.site_xpos[self.sites[N.MIDDLE_SITE]]
-        if np.linalg.norm(middle - self.window_centre) < self.window.shift:
+        if math.dist(middle, self.window_centre) < self.window.shift:
             return False
         self.rebuild(middle.copy())
         return True
@@ -491,6 +491,15 @@ def window_elements(network: PipeNetwork, centre: np.ndarray, radius: float) -> 
     return np.unique(elem[tree.query_ball_point(np.asarray(centre, dtype=float), radius)])
 
 
+def window_pieces(pos: np.ndarray, half: np.ndarray, centre: np.ndarray, radius: float
+                  ) -> np.ndarray:
+    """Mask of the collision pieces that may reach within ``radius`` of ``centre``: those whose
+    bounding sphere (centre ``pos``, radius ‖``half``‖) meets the window's sphere. Per piece, not
+    per element: a tee's 600 junction slices are kept only near the robot."""
+    gap = np.linalg.norm(pos - np.asarray(centre, dtype=float), axis=1)
+    return gap - np.linalg.norm(half, axis=1) <= radius
+
+
 def _compile(network: PipeNetwork, cfg: RobotConfig, geo: GeometryConfig, timestep: float,
              root_qpos: np.ndarray, window: WindowConfig | None, centre: np.ndarray | None
              ) -> tuple[mujoco.MjModel, mujoco.MjData, int, np.ndarray, dict[str, float]]:
@@ -498,7 +507,7 @@ def _compile(network: PipeNetwork, cfg: RobotConfig, geo: GeometryConfig, timest
     t0 = time.perf_counter()
     pos, quat, half, elements = network_piece_arrays(network, geo)
     if window is not None and centre is not None:
-        keep = np.isin(elements, window_elements(network, centre, window.radius))
+        keep = window_pieces(pos, half, centre, window.radius)
         pos, quat, half, elements = pos[keep], quat[keep], half[keep], elements[keep]
     t1 = time.perf_counter()
     spec = mujoco.MjSpec()
