@@ -80,8 +80,29 @@ def test_demo_writes_its_outputs(tmp_path: Path, capsys: pytest.CaptureFixture[s
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert summary["elements"] > 3 and summary["success"] is True
     assert summary["elements_visited"] >= 3 and summary["distance"] > 0.5
+    # the top level: the shipped clamp-drive policy, the scripted moves for the rest
+    assert summary["controller"] == "hierarchy"
+    assert summary["option_choice"] == {"clamp_drive": "clamp_drive(learned)",
+                                        "rotate": "rotate(scripted)", "turn": "turn(scripted)"}
+    assert summary["options"]["clamp_drive(learned)"]["steps"] > 0
+    assert "turn(scripted)" in summary["options"] and summary["fallbacks"] == 0
+    assert 0.0 < summary["learned_distance"] <= summary["distance"]
     for name in ("network.json", "network.png", "graph.png", "network.stl", "summary.json"):
         assert (out / name).exists()
+    detail = json.loads((out / "summary.json").read_text())
+    assert [r["option"] for r in detail["log"]][0] == "clamp_drive(learned)"
+
+
+def test_demo_scripted_baseline_has_no_learned_option(tmp_path: Path,
+                                                      capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "demo"
+    assert main(["demo", "--out", str(out), "--preset", "straight", "--scripted",
+                 "--no-video"]) == 0
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert summary["success"] is True and summary["learned_distance"] == 0.0
+    assert set(summary["option_choice"].values()) == {"clamp_drive(scripted)",
+                                                      "rotate(scripted)", "turn(scripted)"}
+    assert list(summary["options"]) == ["clamp_drive(scripted)"]
 
 
 def test_scripted_straight_json_and_video(tmp_path: Path) -> None:

@@ -149,10 +149,11 @@ def _cmd_show(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    """A seeded random network, its route (§5.2), and the best controller available driving it:
-    today the scripted moves everywhere (no trained sub-policy ships yet)."""
+    """A seeded random network, its route (§5.2), and the top level (§4.1, §4.4) driving it with
+    the best controller available for each situation: the shipped policies where they exist
+    (clamp drive), the scripted moves elsewhere (rotate, turn) and as the fallback."""
+    from piratenav.hierarchy import build_registry, run_hierarchy
     from piratenav.pipes.planning import plan_route
-    from piratenav.robot.scripted import run_scripted
     from piratenav.sim.camera import DepthCamera
     from piratenav.sim.render import FrameRecorder, check_video_path
 
@@ -163,6 +164,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         args.segments = 3
     net = network_from_args(args)
     route = plan_route(net)
+    registry = build_registry(learned=not args.scripted)
     net.save(out / "network.json")
     _write_pictures(net, out / "network.png", out / "network.stl", out / "graph.png",
                     waypoints=[w.index for w in route.waypoints])
@@ -174,20 +176,25 @@ def _cmd_demo(args: argparse.Namespace) -> int:
             recorder["cam"] = DepthCamera(world.network)
         recorder["rec"].capture(recorder["cam"].render_rgb(*world.camera_pose()))
 
-    result = run_scripted(net, seed=args.seed, on_frame=None if args.no_video else on_frame,
-                          frame_every=20)
+    result = run_hierarchy(net, seed=args.seed, registry=registry,
+                           on_frame=None if args.no_video else on_frame, frame_every=20)
     if "rec" in recorder:
         recorder["rec"].save(video, fps=10)
         recorder["rec"].close()
     summary = {
-        "out": str(out), "seed": args.seed, "controller": "scripted", **net.summary(),
+        "out": str(out), "seed": args.seed, "controller": "hierarchy", **net.summary(),
         "route_to": route.target, "route_elements": len(route.elements),
         "success": result.success, "reason": result.reason,
         "sim_time": round(result.sim_time, 2), "distance": round(result.distance, 3),
         "elements_visited": len(result.elements_visited),
+        "options": result.options(), "fallbacks": result.fallbacks,
+        "learned_distance": round(result.learned_distance, 3),
+        "option_choice": result.registry,
         "video": None if args.no_video else str(video),
     }
-    (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+    detail = {**summary, "option_why": result.why, "log": [r.to_dict() for r in result.log],
+              "problems": result.problems[:5]}
+    (out / "summary.json").write_text(json.dumps(detail, indent=1) + "\n")
     print(json.dumps(summary))
     return 0 if result.success else 1
 
@@ -580,6 +587,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_network_options(demo)
     demo.add_argument("--out", default="runs/demo", help="output folder (default runs/demo)")
     demo.add_argument("--no-video", action="store_true", help="skip the video (faster)")
+    demo.add_argument("--scripted", action="store_true",
+                      help="the scripted moves everywhere (the baseline; no learned options)")
     demo.set_defaults(func=_cmd_demo)
 
     net = sub.add_parser("network", help="generate, plan through and draw pipe networks")

@@ -50,8 +50,8 @@ from piratenav.sim.world import World, build_world, health_check
 
 __all__ = [
     "Bend", "Polyline", "RouteLine", "ScriptedConfig", "ScriptedController", "ScriptedResult",
-    "plan_scripted_route", "posture", "roll_angle", "roll_of", "route_line", "run_scripted",
-    "turn_path",
+    "RunStopped", "plan_scripted_route", "posture", "roll_angle", "roll_of", "route_line",
+    "run_scripted", "turn_path",
 ]
 
 Half = Literal["back", "front", "both"]
@@ -176,6 +176,12 @@ class _Stop(Exception):
     def __init__(self, reason: str) -> None:
         super().__init__(reason)
         self.reason = reason
+
+
+#: The public name of the end-of-run signal a move raises (``.reason``: jammed, fell, timeout,
+#: wrong branch, unstable); callers that run moves themselves (the top level of
+#: :mod:`piratenav.hierarchy`) catch it.
+RunStopped = _Stop
 
 
 # ---- geometry --------------------------------------------------------------------------------
@@ -510,9 +516,12 @@ class ScriptedController:
             self.mode[joint] = mode
             self.world.set_clamp_mode(joint, mode)  # type: ignore[arg-type]
 
-    def tick(self) -> None:
-        """One control step: apply the commands, step the physics, watch for the end."""
-        self._apply()
+    def tick(self, apply: bool = True) -> None:
+        """One control step: apply the commands, step the physics, watch for the end.
+        ``apply=False`` leaves ``ctrl`` as another controller wrote it (a learned option); the
+        bookkeeping (route progress, checks, frames, time limit) runs all the same."""
+        if apply:
+            self._apply()
         mujoco.mj_step(self.world.model, self.world.data, nstep=self.substeps)
         self.ticks += 1
         if self.on_frame is not None and self.ticks % self.frame_every == 0:
@@ -553,6 +562,30 @@ class ScriptedController:
                 raise _Stop("fell")
         if self.best_mid_s - mid_s > 0.1:
             raise _Stop("fell")
+
+    def sync_from_world(self) -> None:
+        """Take over from another controller that wrote ``ctrl`` (a learned option): the bend
+        joints keep its servo targets, the roll joint holds where it is (its setpoint is not
+        chased: that would turn one clamped half against the other), an apex joint it drove in
+        velocity mode gets a target ``clamp_overbend`` past its angle (it keeps pressing when a
+        move switches it to its servo); apex modes from the world, no symmetric V, no integral
+        action, no free or held wheels, wheels stopped (braked)."""
+        c = self.robot
+        q = self.q()
+        self.targets = self.world.data.ctrl[0:6].copy()
+        self.targets[_ROLL] = q[_ROLL]
+        for j in (N.BEND_1, N.BEND_4):
+            self.mode[j] = self.world.clamp_mode(j)
+            self.apex_speed[j] = self.cfg.clamp_speed
+            if self.mode[j] == "velocity":
+                k = N.JOINTS.index(j)
+                self.targets[k] = min(q[k] + c.clamp_overbend, c.bend_range)
+        self.symmetric = {"back": False, "front": False}
+        self.integrate[:] = False
+        self.bias[:] = 0.0
+        self.free[:] = False
+        self._hold = None
+        self.wheels = np.zeros(6)
 
     def watch(self, progress: Callable[[], float] | None) -> None:
         """Declare the run jammed if ``progress()`` stalls for ``jam_time`` (None: stop)."""
@@ -694,15 +727,7 @@ class ScriptedController:
         hover_back = {0: tilt, 1: 0.0}
         turn = max(0.3, abs(delta) / cfg.roll_rate)
         q0 = float(self.targets[_ROLL])
-        self._set_mode(N.BEND_1, "velocity")  # the back holds by torque
-        self.free[:] = [False, False, False, True, True, True]
-        self.ramp(hover_front, cfg.release_time)
-        self.ramp({_ROLL: q0 + delta}, turn)
-        self.wait(0.1)
-        self.ramp({k: z[k] for k in (3, 4, 5)}, cfg.clamp_time)
-        self._set_mode(N.BEND_4, "velocity")  # the front holds by torque
-        self.free[:] = False
-        self.wait(0.1)
+        self._turn_front(q0 + delta, turn, z, hover_front)
         self.free[:] = [True, True, True, False, False, False]
         self.targets[0] = z[0]
         self._set_mode(N.BEND_1, "position")
@@ -714,6 +739,51 @@ class ScriptedController:
         q = self.q()
         self.targets[4] = min(q[4] + c.clamp_overbend, c.bend_range)
         self._set_mode(N.BEND_4, "position")
+
+    def _turn_front(self, roll_joint: float, turn: float, z: dict[int, float],
+                    hover: dict[int, float]) -> None:
+        """The front half of a swap: the back holds by its apex torque while the front hovers
+        on its light wheels and the roll joint turns to ``roll_joint`` in ``turn`` seconds; the
+        front clamps again (centred posture ``z``) and holds by torque."""
+        cfg = self.cfg
+        self._set_mode(N.BEND_1, "velocity")  # the back holds by torque
+        self.free[:] = [False, False, False, True, True, True]
+        self.ramp(hover, cfg.release_time)
+        self.ramp({_ROLL: roll_joint}, turn)
+        self.wait(0.1)
+        self.ramp({k: z[k] for k in (3, 4, 5)}, cfg.clamp_time)
+        self._set_mode(N.BEND_4, "velocity")  # the front holds by torque
+        self.free[:] = False
+        self.wait(0.1)
+
+    def align_halves(self, attempts: int = 16) -> None:
+        """Turn the roll joint back to 0 (both halves at one roll) by turning the front half
+        alone, at most ``roll_step`` per turn, in the centred posture; then the standard clamp.
+        For a robot handed over with its roll joint turned (a learned option may leave it
+        anywhere in ±π): :meth:`roll_to` assumes the joint near 0, since its swaps turn the
+        back half by the joint's whole angle at once."""
+        c, cfg = self.robot, self.cfg
+        if abs(float(self.q()[_ROLL])) <= cfg.roll_tolerance:
+            return
+        self._move("align halves")
+        self.to_centred()
+        self.integrate[:] = [False, True, False, True, False, True]
+        for _ in range(attempts):
+            q_roll = float(self.q()[_ROLL])
+            if abs(q_roll) <= cfg.roll_tolerance:
+                break
+            e = self._e()
+            z = posture(c, e, 0.0, "both", c.clamp_overbend)
+            tilt = math.asin(min(1.0, e / c.link_length))
+            step = float(np.clip(-q_roll, -cfg.roll_step, cfg.roll_step))
+            self._turn_front(q_roll + step, max(0.3, abs(step) / cfg.roll_rate), z,
+                             {3: 0.0, 4: tilt, 5: -tilt})
+            q = self.q()
+            self.targets[4] = min(q[4] + c.clamp_overbend, c.bend_range)
+            self._set_mode(N.BEND_4, "position")
+        self.integrate[:] = False
+        self.bias[:] = 0.0
+        self.to_standard()
 
     def _roll_ok(self, goal: float) -> bool:
         tol = self.cfg.roll_tolerance
@@ -898,31 +968,50 @@ class ScriptedController:
                                                 -c.bend_range, c.bend_range))
 
     # ---- the whole route -------------------------------------------------------------------
+    # The steps of :meth:`follow`, public so a top level can interleave other controllers
+    # (:mod:`piratenav.hierarchy`); each may raise :data:`RunStopped`.
+    def begin(self) -> None:
+        """Settle, then clamp both halves (the first step of a traversal)."""
+        self._move("settle")
+        self.wait(self.cfg.settle_time)
+        self.clamp("both")
+
+    def roll_ok(self, goal: float) -> bool:
+        """Both halves within ``roll_tolerance`` of roll ``goal``."""
+        return self._roll_ok(goal)
+
+    def roll_for(self, bend: Bend, goal: float | None = None) -> None:
+        """Roll to ``goal`` (default: the roll ``bend`` asks for, :meth:`required_roll`) unless
+        already there."""
+        goal = self.required_roll(bend) if goal is None else goal
+        if not self._roll_ok(goal):
+            # roll close to the bend: away from the open start port, where a few
+            # millimetres of slip per swap (vertical pipes) would otherwise add up
+            near = bend.s_entry - self.cfg.roll_clearance
+            if self.tip_s < near:
+                self.drive_to(near)
+            self.roll_to(goal)
+
+    def finish(self) -> str:
+        """Drive to the far end of the target, stop, and say whether it was reached."""
+        c = self.cfg
+        self.drive_to(self.route.line.length - c.end_margin)
+        self._move("stop")
+        self.wait(0.5)
+        self._check()
+        if self.tip_s >= self.route.line.length - c.tolerance:
+            return "reached target"
+        return "stopped short"
+
     def follow(self) -> str:
         """Traverse the route: roll for each bend, approach it, steer through it, drive to the
         far end of the target. Returns the reason it ended (raises nothing)."""
-        c = self.cfg
         try:
-            self._move("settle")
-            self.wait(c.settle_time)
-            self.clamp("both")
+            self.begin()
             for bend in self.route.bends:
-                goal = self.required_roll(bend)
-                if not self._roll_ok(goal):
-                    # roll close to the bend: away from the open start port, where a few
-                    # millimetres of slip per swap (vertical pipes) would otherwise add up
-                    near = bend.s_entry - c.roll_clearance
-                    if self.tip_s < near:
-                        self.drive_to(near)
-                    self.roll_to(goal)
+                self.roll_for(bend)
                 self.steer(bend)
-            self.drive_to(self.route.line.length - c.end_margin)
-            self._move("stop")
-            self.wait(0.5)
-            self._check()
-            if self.tip_s >= self.route.line.length - c.tolerance:
-                return "reached target"
-            return "stopped short"
+            return self.finish()
         except _Stop as stop:
             self.wheels = np.zeros(6)
             return stop.reason

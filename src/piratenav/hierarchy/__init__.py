@@ -1,0 +1,37 @@
+"""The top level of the navigation stack (§4.1, §4.4): options with subgoals over frozen
+sub-policies.
+
+* :mod:`piratenav.hierarchy.options` — the option interface (initiation, termination,
+  subgoal), the scripted options, the learned clamp drive, and the registry that picks a
+  learned policy where one ships and the scripted move elsewhere;
+* :mod:`piratenav.hierarchy.traverse` — the top-level controller that walks a planned route
+  and :func:`run_hierarchy`, the entry point of ``piratenav demo``.
+"""
+
+from piratenav.hierarchy.options import (
+    OPTIONS,
+    LearnedClampDrive,
+    Option,
+    OptionContext,
+    OptionSpec,
+    Outcome,
+    Registry,
+    ScriptedDrive,
+    ScriptedRotate,
+    ScriptedTurn,
+    Situation,
+    build_registry,
+)
+from piratenav.hierarchy.traverse import (
+    HierarchyResult,
+    OptionRun,
+    TopLevel,
+    run_hierarchy,
+    subgoal_of,
+)
+
+__all__ = [
+    "OPTIONS", "HierarchyResult", "LearnedClampDrive", "Option", "OptionContext", "OptionRun",
+    "OptionSpec", "Outcome", "Registry", "ScriptedDrive", "ScriptedRotate", "ScriptedTurn",
+    "Situation", "TopLevel", "build_registry", "run_hierarchy", "subgoal_of",
+]
