@@ -33,6 +33,7 @@ from piratenav.pipes.network import WALL_THICKNESS, PipeNetwork, validate_networ
 
 W = WALL_THICKNESS
 CFG = GeometryConfig()
+UNMERGED = GeometryConfig(merge_tee_slices=False)
 AXES = [np.array(v, dtype=float) for v in
         [(1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1)]]
 #: More examples for a stress run: GEOMETRY_EXAMPLES=200 pytest tests/pipes/test_geometry.py
@@ -370,10 +371,12 @@ def test_tee_boxes(frame, d, arm_factor, transversal) -> None:
     h, rad_br = radial(faces[on_br], centre, t_br)
     assert np.abs(rad_run - r).max() < 1e-3 and np.abs(rad_br - r).max() < 1e-3
     assert h.min() > 0  # the branch starts at the run's wall, not inside the run
-    # finer slices near the junction
-    s_run, _ = radial(b[0][on_run], centre, t_run)
+    # finer slices near the junction (before merging the kept ones at each ring angle)
+    fine = boxes(e, UNMERGED)
+    on_run_f = np.abs(fine[1][:, :, 0] @ t_run) > 1 - 1e-9
+    s_run, _ = radial(fine[0][on_run_f], centre, t_run)
     near = np.abs(s_run) < d / 2
-    assert np.all(b[2][on_run][near, 0] <= CFG.junction_slice * (1 + CFG.overlap) / 2 + 1e-9)
+    assert np.all(fine[2][on_run_f][near, 0] <= CFG.junction_slice * (1 + CFG.overlap) / 2 + 1e-9)
 
     # coverage away from the openings: the 5-of-9 rule leaves stair steps at the rim, measured
     # up to 4.5 mm on the run and 8 mm on the branch (where the rim is steep, at its sides)
@@ -400,6 +403,27 @@ def test_tee_boxes(frame, d, arm_factor, transversal) -> None:
     # and the run's bore is clear along its axis
     run_axis = p0 + np.linspace(0, 2 * arm, 200)[:, None] * t_run
     assert_bore_clear(run_axis, b, "run axis")
+
+
+@FAST
+@given(frames(), diameters, st.floats(0.6, 2.0), st.booleans())
+def test_merged_tee_slices_are_the_same_wall(frame, d, arm_factor, transversal) -> None:
+    """Joining a tee's kept slices changes the box count, not the wall: every point of either
+    tiling's inner faces lies in the other's boxes (or on their surface), and far fewer boxes."""
+    rng = np.random.default_rng(3)
+    e = tee_element(frame, d, arm_factor, transversal)
+    merged, fine = boxes(e), boxes(e, UNMERGED)
+    assert len(merged[0]) < len(fine[0]) / 2
+
+    def face_points(b: tuple[np.ndarray, np.ndarray, np.ndarray], n: int) -> np.ndarray:
+        pos, rot, half = b
+        k = rng.integers(0, len(pos), n)
+        uv = rng.uniform(-1, 1, (n, 2)) * half[k, :2] / (1 + CFG.overlap)
+        return (pos[k] - half[k, 2:3] * rot[k, :, 2] + uv[:, :1] * rot[k, :, 0]
+                + uv[:, 1:] * rot[k, :, 1])
+
+    for a, b in ((fine, merged), (merged, fine)):
+        assert distance_to_boxes(face_points(a, 400), *b).max() < 1e-9
 
 
 def test_tee_drop_rule_leaves_run_wall_opposite_branch() -> None:

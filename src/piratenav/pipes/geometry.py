@@ -80,6 +80,8 @@ class GeometryConfig:
     ``straight_slice_length``: box length in straights and reducers, whose walls are exact
     prisms and cones, so one box can span a whole element (the default). Fewer boxes is the
     simulator's main speed lever: MuJoCo updates every static geom each step.
+    ``merge_tee_slices``: join a tee's kept slices at each ring angle into one box (the same
+    wall, ~600 boxes a tee become ~100; see :func:`_merge_along`).
     """
 
     boxes_per_ring: int = 24
@@ -88,6 +90,7 @@ class GeometryConfig:
     junction_slice: float = 0.012
     wall_thickness: float = WALL_THICKNESS
     overlap: float = 0.15
+    merge_tee_slices: bool = True
 
     def __post_init__(self) -> None:
         n = self.boxes_per_ring
@@ -362,14 +365,43 @@ def _tee_boxes(e: Element, cfg: GeometryConfig) -> tuple[np.ndarray, np.ndarray,
     t_br = (p2 - centre) / arm
     run_b = _graded_slices(run_len, run_len / 2.0, d, cfg.slice_length, cfg.junction_slice)
     br_b = _graded_slices(arm, 0.0, d, cfg.slice_length, cfg.junction_slice)
-    run = _line_rings(p0, t_run, run_b, r, r, run_len, cfg).flat()
-    br = _line_rings(centre, t_br, br_b, r, r, arm, cfg).flat()
+    run_rings = _line_rings(p0, t_run, run_b, r, r, run_len, cfg)
+    br_rings = _line_rings(centre, t_br, br_b, r, r, arm, cfg)
+    run, br = run_rings.flat(), br_rings.flat()
     # run boxes in the branch's bore (near its axis, on the branch's side of the run), branch
     # boxes in the run's bore
     keep_run = _face_votes(*run, cfg.overlap, centre, t_br, r, True) < _DROP_VOTES
     keep_br = _face_votes(*br, cfg.overlap, centre, t_run, r, False) < _DROP_VOTES
+    if cfg.merge_tee_slices:
+        run = _merge_along(run_rings, keep_run.reshape(run_rings.pos.shape[:2]), t_run)
+        br = _merge_along(br_rings, keep_br.reshape(br_rings.pos.shape[:2]), t_br)
+        return tuple(np.concatenate([x, y]) for x, y in zip(run, br))  # type: ignore[return-value]
     return tuple(np.concatenate([x[keep_run], y[keep_br]])  # type: ignore[return-value]
                  for x, y in zip(run, br))
+
+
+def _merge_along(rings: _Rings, keep: np.ndarray, t: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The kept boxes of a cylinder's rings (``keep``: (S, N)), each unbroken run of kept slices
+    at one ring angle joined into one box from the first one's start to the last one's end.
+
+    The slices of a cylinder at one angle share their frame and cross-section, so the joined box
+    has exactly the same inner face as the slices it replaces; only the seams between them go
+    (the fine slices exist to place the rim of a tee's opening, which stays where it was)."""
+    pos, frame, half = [], [], []
+    n_slices, n_angles = keep.shape
+    for k in range(n_angles):
+        col = np.concatenate([[False], keep[:, k], [False]])
+        edges = np.flatnonzero(col[1:] != col[:-1])
+        for first, end in zip(edges[::2], edges[1::2]):
+            last = end - 1
+            lo = rings.pos[first, k] - rings.half[first, k, 0] * t
+            hi = rings.pos[last, k] + rings.half[last, k, 0] * t
+            pos.append(0.5 * (lo + hi))
+            frame.append(rings.frame[first, k])
+            half.append([0.5 * float(np.dot(hi - lo, t)), rings.half[first, k, 1],
+                         rings.half[first, k, 2]])
+    return np.array(pos).reshape(-1, 3), np.array(frame).reshape(-1, 3, 3), np.array(half).reshape(-1, 3)
 
 
 def _element_boxes(e: Element, cfg: GeometryConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
