@@ -441,3 +441,28 @@ def test_presets_render() -> None:
             img = cam.render(o, f, Z if abs(f[2]) < 0.9 else X)
             assert np.isfinite(img).all() and img.min() >= 0.005 and img.max() <= 1.0, name
             assert img.min() < 0.2, name                        # some wall in view
+
+
+@pytest.mark.parametrize("name", ["corner", "tee-transversal"])
+def test_compiled_torus_loop_matches_the_array_code(name: str, monkeypatch: pytest.MonkeyPatch
+                                                    ) -> None:
+    """The numba per-ray loop (camera_kernels) gives the numpy array code's image bit for bit,
+    from many poses along and across a corner, grazing rays included."""
+    import piratenav.sim.camera as camera_module
+
+    net = NETWORKS[name]()
+    cam = DepthCamera(net)
+    rng = np.random.default_rng(5)
+    poses = list(POSES[name])
+    for _ in range(30):  # jittered poses: more rays graze the torus
+        o, f, u = poses[rng.integers(len(poses))]
+        f = np.asarray(f, float) + rng.normal(0.0, 0.3, 3)
+        poses.append((tuple(np.asarray(o, float) + rng.normal(0.0, 0.005, 3)), f, u))
+    for o, f, u in poses:
+        f = np.asarray(f, float)
+        u = np.asarray(u, float) - np.dot(u, f) / np.dot(f, f) * f
+        monkeypatch.setattr(camera_module, "USE_KERNELS", False)
+        a = cam.render(np.array(o), f, u)
+        monkeypatch.setattr(camera_module, "USE_KERNELS", True)
+        b = cam.render(np.array(o), f, u)
+        np.testing.assert_array_equal(a.view(np.uint32), b.view(np.uint32))

@@ -54,6 +54,7 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -72,6 +73,9 @@ TORUS_ITERATIONS = 5
 TORUS_EXTRA_ROUNDS = 2
 #: A ray whose iterate lies this close to a torus wall (metres) has hit it.
 TORUS_TOLERANCE = 1e-5
+#: Run the tori's rounds as a compiled per-ray loop (:mod:`piratenav.sim.camera_kernels`; the
+#: same arithmetic); False: the numpy array code, kept as its reference.
+USE_KERNELS = True
 
 _F32 = np.float32
 _NO_PLANE = 1e30       # offset of a plane that never clips (x·0 <= 1e30)
@@ -305,27 +309,12 @@ def _majorant(t: np.ndarray, b: np.ndarray, alpha: np.ndarray, beta: np.ndarray,
 
     ρ(τ)² = α τ² + 2β τ + γ; G(τ) = τ² + 2bτ + k0 − 2ρ(τ). With ρ replaced by its tangent at
     τ_k, G's upper bound is τ² + 2(b − ρ'_k) τ + k0 − 2ρ_k + 2ρ'_k τ_k; its larger root is next."""
-    t = np.array(t, dtype=_F32)  # a fresh buffer: updated in place below
-    v, rho, rp, bk = (np.empty_like(t) for _ in range(4))
     for _ in range(n):
-        # the same arithmetic as ``t = sqrt(bk² − (k0 + 2(ρ'τ − ρ))) − bk`` with ``v = ατ + β``,
-        # ``ρ = sqrt((v + β)τ + γ)``, ``ρ' = v/ρ``, ``bk = b − ρ'``, without temporaries
-        np.multiply(alpha, t, out=v)
-        v += beta
-        np.add(v, beta, out=rho)
-        rho *= t
-        rho += gamma
-        np.sqrt(rho, out=rho)
-        np.divide(v, rho, out=rp)
-        np.subtract(b, rp, out=bk)
-        rp *= t
-        rp -= rho
-        rp *= _F32(2.0)
-        rp += k0
-        np.multiply(bk, bk, out=v)
-        v -= rp
-        np.sqrt(v, out=t)
-        t -= bk
+        v = alpha * t + beta
+        rho = np.sqrt((v + beta) * t + gamma)
+        rp = v / rho
+        bk = b - rp
+        t = np.sqrt(bk * bk - (k0 + 2.0 * (rp * t - rho))) - bk
     return t
 
 
@@ -384,6 +373,24 @@ def _quartic_first_root(b: np.ndarray, dz: np.ndarray, ww: np.ndarray, oz: np.nd
     return y - b
 
 
+def _torus_march() -> Any:
+    """:func:`piratenav.sim.camera_kernels.torus_march`, imported (numba: ~1 s) and compiled or
+    loaded from its cache on first use; :class:`DepthCamera` warms it up for networks with
+    corners, so the first frame is not the slow one."""
+    global _TORUS_MARCH
+    if _TORUS_MARCH is None:
+        from piratenav.sim.camera_kernels import torus_march
+
+        one = np.zeros(1, dtype=_F32)
+        torus_march(one, one, one + 1, one, _F32(0.1), _F32(1.0), one + 1, _F32(1e-5), 1, 1,
+                    np.empty_like(one), np.empty_like(one))
+        _TORUS_MARCH = torus_march
+    return _TORUS_MARCH
+
+
+_TORUS_MARCH: Any = None
+
+
 def _torus_hits(g: _TorusGroup, o: np.ndarray, dirs: np.ndarray, lo: np.ndarray | None,
                 hi: np.ndarray, limit: float) -> np.ndarray:
     """First hit of a quarter torus for rays o + t·dirs[:, j] that are inside its tube from
@@ -404,6 +411,15 @@ def _torus_hits(g: _TorusGroup, o: np.ndarray, dirs: np.ndarray, lo: np.ndarray 
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         hi_t = (np.minimum(hi, limit) / R).astype(_F32)
         t0 = np.zeros_like(b) if lo is None else (lo / R).astype(_F32)
+        if USE_KERNELS:
+            out, lower = np.empty_like(b), np.empty_like(b)
+            if _torus_march()(t0, b, alpha, beta, gamma, k0, hi_t, tol, TORUS_ITERATIONS,
+                           TORUS_EXTRA_ROUNDS, out, lower):
+                jj = np.flatnonzero(~np.isnan(lower))
+                tau = _quartic_first_root(b[jj].astype(float), dz[jj].astype(float), ww, oz, rr,
+                                          lower[jj].astype(float) - 1e-5)
+                out[jj] = np.where(tau < hi_t[jj], tau, np.inf)
+            return out * _F32(R)
         t = _majorant(t0, b, alpha, beta, gamma, k0, TORUS_ITERATIONS)
         on_wall = np.abs(_gap_fn(t, b, alpha, beta, gamma, k0)) <= tol
         rim = np.isnan(t)
@@ -517,6 +533,8 @@ class DepthCamera:
             seg.po = np.array([float(np.dot(p.dir, p.pos)) for p in ports])
             seg.cone_group = _ConeGroup(cones) if cones else None
             seg.torus_group = _TorusGroup(tori) if tori else None
+            if tori and USE_KERNELS:
+                _torus_march()
             self._segments.append(seg)
         for seg in self._segments:
             seg.partner = np.array([
