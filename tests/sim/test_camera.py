@@ -466,3 +466,31 @@ def test_compiled_torus_loop_matches_the_array_code(name: str, monkeypatch: pyte
         monkeypatch.setattr(camera_module, "USE_KERNELS", True)
         b = cam.render(np.array(o), f, u)
         np.testing.assert_array_equal(a.view(np.uint32), b.view(np.uint32))
+
+
+def test_compiled_torus_loop_follows_numpy_on_degenerate_rays() -> None:
+    """Zero divisions (ρ = 0) and NaNs give numpy's inf/NaN in the compiled loop, never an
+    exception, and the same outcome as the array code."""
+    from piratenav.sim.camera import _gap_fn, _majorant
+    from piratenav.sim.camera_kernels import torus_march
+
+    f32 = np.float32
+    rng = np.random.default_rng(2)
+    n = 64
+    b = rng.normal(0, 1, n).astype(f32)
+    alpha = rng.uniform(0, 1, n).astype(f32)
+    beta = rng.normal(0, 1, n).astype(f32)
+    alpha[:8], beta[:8] = 0.0, 0.0          # ρ(τ) = 0 all along: 0/0 in the first step
+    t0 = np.zeros(n, f32)
+    hi = np.full(n, 4.0, f32)
+    out, lower = np.empty(n, f32), np.empty(n, f32)
+    gamma, k0, tol = f32(0.0), f32(1.0), f32(1e-5)
+    torus_march(t0, b, alpha, beta, gamma, k0, hi, tol, 5, 0, out, lower)
+    with np.errstate(all="ignore"):
+        t = _majorant(t0, b, alpha, beta, gamma, k0, 5)
+        on_wall = np.abs(_gap_fn(t, b, alpha, beta, gamma, k0)) <= tol
+    rim = np.isnan(t)
+    t = np.where(rim, t0, t)
+    expect = np.where((t < hi) & (on_wall | rim), t, np.inf)
+    decided = np.isnan(lower)
+    np.testing.assert_array_equal(out[decided], expect[decided])

@@ -18,7 +18,7 @@ from numba import njit
 _TWO = np.float32(2.0)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _steps(t, b, alpha, beta, gamma, k0, n):  # type: ignore[no-untyped-def]
     """``n`` majorant steps of one ray (:func:`piratenav.sim.camera._majorant`)."""
     for _ in range(n):
@@ -30,13 +30,13 @@ def _steps(t, b, alpha, beta, gamma, k0, n):  # type: ignore[no-untyped-def]
     return t
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _gap(t, b, alpha, beta, gamma, k0):  # type: ignore[no-untyped-def]
     """G(τ) of one ray (:func:`piratenav.sim.camera._gap_fn`)."""
     return t * (t + _TWO * b) + k0 - _TWO * np.sqrt(((alpha * t + beta) + beta) * t + gamma)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def torus_march(t0: np.ndarray, b: np.ndarray, alpha: np.ndarray, beta: np.ndarray,
                 gamma: np.float32, k0: np.float32, hi_t: np.ndarray, tol: np.float32,
                 iterations: int, extra_rounds: int, out: np.ndarray,
