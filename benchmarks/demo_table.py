@@ -3,8 +3,8 @@ clamp-drive policy drove, beside the scripted baseline (``demo --scripted``) on 
 networks and start rolls.
 
     .venv/bin/python benchmarks/demo_table.py                       # seeds 0-9, demo defaults
-    .venv/bin/python benchmarks/demo_table.py --seeds 5 --name long \\
-        --network-args="--first-length 8 --min-length 6 --max-length 10"
+    .venv/bin/python benchmarks/demo_table.py --name short \\
+        --network-args="--first-length 4 --min-length 2 --max-length 5"   # the generator's lengths
 
 Writes ``results/demo[_NAME].md`` and ``.json`` and prints one JSON line. Wall times are this
 machine's (shared), for orientation only.

@@ -76,7 +76,8 @@ def test_malformed_file_keeps_existing_output(tmp_path: Path) -> None:
 
 def test_demo_writes_its_outputs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "demo"
-    assert main(["demo", "--out", str(out), "--segments", "1", "--seed", "2", "--no-video"]) == 0
+    assert main(["demo", "--out", str(out), "--segments", "1", "--first-length", "4", "--seed", "2",
+                 "--no-video"]) == 0
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert summary["elements"] > 3 and summary["success"] is True
     assert summary["elements_visited"] >= 3 and summary["distance"] > 0.5
@@ -135,7 +136,9 @@ def test_bench_smoke(capsys: pytest.CaptureFixture[str]) -> None:
     for key in ("physics_steps_per_s", "physics_steps_per_control_step", "control_steps_per_s",
                 "camera_ms", "build_ms", "control_overhead"):
         assert figures[key] > 0
-    assert figures["physics_steps_per_control_step"] == 25
+    from piratenav.sim.world import TIMESTEP
+
+    assert figures["physics_steps_per_control_step"] == round(0.05 / TIMESTEP)
 
 
 def test_view_without_a_display_says_so() -> None:

@@ -148,6 +148,10 @@ def _cmd_show(args: argparse.Namespace) -> int:
     return 0
 
 
+#: The demo network's straights per segment (first, fewest, most) unless any is given.
+DEMO_LENGTHS = {"first_length": 8, "min_length": 6, "max_length": 10}
+
+
 def _cmd_demo(args: argparse.Namespace) -> int:
     """A seeded random network, its route (§5.2), and the top level (§4.1, §4.4) driving it with
     the best controller available for each situation: the shipped policies where they exist
@@ -162,6 +166,10 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     check_video_path(video)
     if args.segments is None:
         args.segments = 3
+    if all(getattr(args, k) is None for k in DEMO_LENGTHS):
+        # long straight runs, so the learned clamp drive has room (results/demo_long.md)
+        for k, v in DEMO_LENGTHS.items():
+            setattr(args, k, v)
     net = network_from_args(args)
     route = plan_route(net)
     registry = build_registry(learned=not args.scripted)
