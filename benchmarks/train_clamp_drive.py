@@ -25,7 +25,7 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 SHIP = ROOT / "src" / "piratenav" / "policies" / "clamp_drive"
 THESIS_SUCCESS = 0.977
-#: The shipped model was trained before the default timestep went from 0.002 s to 0.0025 s.
+#: The physics timestep the shipped model was trained at (the card records both).
 TRAINED_TIMESTEP = 0.002
 
 #: The shipped run: Table 6.1's clamp-drive column (= previous work) except a 6x learning rate
@@ -160,7 +160,7 @@ def card_md(card: dict[str, Any]) -> str:
     if card.get("physics_timestep"):
         ts = card["physics_timestep"]
         lines.append(f"* Physics timestep: trained at {ts['training']} s, evaluated at "
-                     f"{ts['evaluation']} s (the simulator's default since issue #3's speed work).")
+                     f"{ts['evaluation']} s.")
     lines += [
         f"* Training: {card['timesteps']:,} steps, {card['wall_time'] / 60:.1f} min wall time on "
         f"{card['machine']} (shared with other jobs); overall training success "

@@ -87,8 +87,8 @@ class RobotConfig:
     body_friction: float = 0.3
     #: Contact solref time constant (s). Feasibility note: 0.004 cut penetration from ~0.9 to
     #: ~0.2 mm at a 0.002 s timestep. MuJoCo raises any time constant below 2 × timestep to
-    #: 2 × timestep (its "refsafe" rule), so at the 0.0025 s timestep 0.005 is the stiffest.
-    solref_timeconst: float = 0.005
+    #: 2 × timestep (its "refsafe" rule), so 0.004 is the stiffest at that timestep.
+    solref_timeconst: float = 0.004
 
     # ---- joints ---------------------------------------------------------------------------
     #: Range of every bending joint, ±. Chosen: the apex needs 1.78 rad in a 0.12 m pipe plus the

@@ -5,7 +5,7 @@
 when the network changes (a 10-element network takes ~15–25 ms on one core).
 
 Contacts: pipe boxes and robot geoms carry complementary contype/conaffinity bits, so only
-robot–pipe contacts are ever computed. Options: real gravity, dt 0.0025 s, elliptic friction
+robot–pipe contacts are ever computed. Options: real gravity, dt 0.002 s, elliptic friction
 cones, Newton solver, ``implicitfast`` integration.
 """
 
@@ -41,11 +41,10 @@ Posture = Literal["fit", "straight"]
 #: along the element's centreline from port 0, roll angle in rad).
 Start = Literal["start"] | tuple[int, float, float]
 
-#: Simulation timestep (s): 20 physics steps per 20 Hz control step. Feasibility note: stable at
-#: 0.002–0.01. 0.002 (25 steps) was the first choice; 0.0025 passes the same scripted table
-#: (results/scripted.md) and the shipped policy's evaluation, and is what brings a control step
-#: with camera and sensors above 500/s on one core (``piratenav bench``, issue #3).
-TIMESTEP = 0.0025
+#: Simulation timestep (s): 25 physics steps per 20 Hz control step. Feasibility note: stable at
+#: 0.002–0.01; 0.002 keeps penetration low (~0.2 mm, against ~0.3 mm at 0.0025 s, which also
+#: passes the scripted table).
+TIMESTEP = 0.002
 #: Wheel 0 sits this far (m) inside the start port's opening, beyond its own radius.
 START_MARGIN = 0.01
 _FIT_TOLERANCE = 1e-3
