@@ -28,9 +28,14 @@ from piratenav.sim.world import WindowConfig, build_world
 CONTROL_HZ = 20.0
 
 
-def run_benchmark(segments: int = 10, seed: int = 0, control_steps: int = 400, builds: int = 10, windowed: bool = True) -> dict[str, Any]:
+def run_benchmark(segments: int = 10, seed: int = 0, control_steps: int = 400, builds: int = 10,
+                  windowed: bool = True, repeats: int = 5) -> dict[str, Any]:
     """Measure every figure on one network of ``segments`` segments (see module docstring);
-    ``windowed``: simulate only the pipe near the robot (the default of the environments)."""
+    ``windowed``: simulate only the pipe near the robot (the default of the environments).
+
+    The drive is repeated ``repeats`` times from a fresh model (the same deterministic rollout
+    each time) and each rate is the median over the repeats, with its range alongside
+    (``*_range``): on a shared or virtual machine one drive can land in a burst of noise."""
     cfg = NetworkConfig(segments=segments, p_wide_start=0.0)
     net = generate(cfg, np.random.default_rng(seed))
     window = WindowConfig() if windowed else None
@@ -41,7 +46,47 @@ def run_benchmark(segments: int = 10, seed: int = 0, control_steps: int = 400, b
         world = build_world(net, window=window)
         build_times.append(time.perf_counter() - t0)
 
-    # one drive, timed twice over: the mj_step calls alone, and the whole control step
+    drives = [_drive(net, window, control_steps) for _ in range(max(1, repeats))]
+    world, per_control = drives[-1]["world"], drives[-1]["per_control"]
+    physics = [d["physics_rate"] for d in drives]
+    control = [d["control_rate"] for d in drives]
+    overhead = [d["overhead"] for d in drives]
+
+    pos, forward, up = world.camera_pose()
+    cam = drives[-1]["sensors"].camera
+    assert cam is not None
+    cam.render(pos, forward, up)
+    t0 = time.perf_counter()
+    for _ in range(control_steps):
+        colorize(cam.render(pos, forward, up), cam.config.near, cam.config.far)
+    camera_ms = 1000.0 * (time.perf_counter() - t0) / control_steps
+
+    def span(values: list[float], digits: int) -> list[float]:
+        return [round(min(values), digits), round(max(values), digits)]
+
+    return {
+        "machine": f"{platform.machine()} {platform.node()}",
+        "network_segments": segments,
+        "windowed": windowed,
+        "network_elements": len(net.elements),
+        "pipe_geoms": len(world.pipe_elements),
+        "timestep": world.model.opt.timestep,
+        "repeats": len(drives),
+        "physics_steps_per_s": round(float(np.median(physics)), 1),
+        "physics_steps_per_s_range": span(physics, 1),
+        "physics_steps_per_control_step": per_control,
+        "control_steps_per_s": round(float(np.median(control)), 1),
+        "control_steps_per_s_range": span(control, 1),
+        "control_overhead": round(float(np.median(overhead)), 3),
+        "control_overhead_range": span(overhead, 3),
+        "camera_ms": round(camera_ms, 3),
+        "build_ms": round(1000.0 * float(np.median(build_times)), 2),
+    }
+
+
+def _drive(net: Any, window: WindowConfig | None, control_steps: int) -> dict[str, Any]:
+    """One drive, timed twice over: the ``mj_step`` calls alone, and the whole control step
+    (physics, window upkeep, every sensor and the camera)."""
     world = build_world(net, window=window)
     sensors = Sensors(world)
     per_control = int(round(1.0 / (CONTROL_HZ * world.model.opt.timestep)))
@@ -57,29 +102,6 @@ def run_benchmark(segments: int = 10, seed: int = 0, control_steps: int = 400, b
             world.follow_robot()
         sensors.read()
     total_s = time.perf_counter() - t0
-    physics_rate = control_steps * per_control / physics_s
-    control_rate = control_steps / total_s
-
-    pos, forward, up = world.camera_pose()
-    cam = sensors.camera
-    assert cam is not None
-    cam.render(pos, forward, up)
-    t0 = time.perf_counter()
-    for _ in range(control_steps):
-        colorize(cam.render(pos, forward, up), cam.config.near, cam.config.far)
-    camera_ms = 1000.0 * (time.perf_counter() - t0) / control_steps
-
-    return {
-        "machine": f"{platform.machine()} {platform.node()}",
-        "network_segments": segments,
-        "windowed": windowed,
-        "network_elements": len(net.elements),
-        "pipe_geoms": len(world.pipe_elements),
-        "timestep": world.model.opt.timestep,
-        "physics_steps_per_s": round(physics_rate, 1),
-        "physics_steps_per_control_step": per_control,
-        "control_steps_per_s": round(control_rate, 1),
-        "control_overhead": round(total_s / physics_s, 3),
-        "camera_ms": round(camera_ms, 3),
-        "build_ms": round(1000.0 * float(np.median(build_times)), 2),
-    }
+    return {"world": world, "sensors": sensors, "per_control": per_control,
+            "physics_rate": control_steps * per_control / physics_s,
+            "control_rate": control_steps / total_s, "overhead": total_s / physics_s}

@@ -271,7 +271,8 @@ class _TorusGroup:
 
 
 def _cone_hits(g: _ConeGroup, o: np.ndarray, dirs: np.ndarray) -> np.ndarray:
-    """Smallest valid exit root t > 0 over the group's cones for rays o + t·dirs[:, j]."""
+    """Smallest valid exit root t > 0 over the group's cones for rays o + t·dirs[:, j] (runs
+    inside :meth:`DepthCamera.depth_along_rays`'s errstate: rays that miss give NaN)."""
     nk = g.n
     w = o - g.c
     wa = o @ g.a.T - g.ca
@@ -286,19 +287,18 @@ def _cone_hits(g: _ConeGroup, o: np.ndarray, dirs: np.ndarray) -> np.ndarray:
     # |x⊥|² = (r0 + k s)² along x = o + t d: qa t² + 2 qb t + cc = 0, the exit root
     qa = 1.0 - g.kk * (da * da)
     qb = dw - da * (wa + g.k * rs).astype(_F32)[:, None]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        t = (np.sqrt(qb * qb - qa * cc) - qb) / qa
-        ok = t > 0.0
-        npl = g.pn.shape[0]
-        for j in range(npl):
-            dn = prod[(2 + j) * nk:(3 + j) * nk]
-            ok &= t * dn <= (g.po[j] - g.pn[j] @ o).astype(_F32)[:, None]
-        if g.excl:
-            base = (2 + npl) * nk
-            dae, dwe2 = prod[base:base + nk], prod[base + nk:base + 2 * nk]
-            e = np.einsum("ij,ij->i", we, g.ae).astype(_F32)[:, None] + t * dae
-            q = t * (t + dwe2) + np.einsum("ij,ij->i", we, we).astype(_F32)[:, None] - e * e
-            ok &= ~((q < g.re2) & (e > g.se))
+    t = (np.sqrt(qb * qb - qa * cc) - qb) / qa
+    ok = t > 0.0
+    npl = g.pn.shape[0]
+    for j in range(npl):
+        dn = prod[(2 + j) * nk:(3 + j) * nk]
+        ok &= t * dn <= (g.po[j] - g.pn[j] @ o).astype(_F32)[:, None]
+    if g.excl:
+        base = (2 + npl) * nk
+        dae, dwe2 = prod[base:base + nk], prod[base + nk:base + 2 * nk]
+        e = np.einsum("ij,ij->i", we, g.ae).astype(_F32)[:, None] + t * dae
+        q = t * (t + dwe2) + np.einsum("ij,ij->i", we, we).astype(_F32)[:, None] - e * e
+        ok &= ~((q < g.re2) & (e > g.se))
     t[~ok] = np.inf
     return t[0] if nk == 1 else t.min(axis=0)
 
@@ -461,6 +461,7 @@ class _Segment:
     cones: list[_Cone]
     tori: list[_Torus]
     pn: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    pn32: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), dtype=np.float32))
     po: np.ndarray = field(default_factory=lambda: np.zeros(0))
     partner: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     cone_group: _ConeGroup | None = None
@@ -530,6 +531,7 @@ class DepthCamera:
             seg = _Segment(s, chain, ends, cones, tori)
             ports = [network.port(ref) for ref in ends]
             seg.pn = np.array([p.dir for p in ports])
+            seg.pn32 = seg.pn.astype(_F32)
             seg.po = np.array([float(np.dot(p.dir, p.pos)) for p in ports])
             seg.cone_group = _ConeGroup(cones) if cones else None
             seg.torus_group = _TorusGroup(tori) if tori else None
@@ -589,39 +591,40 @@ class DepthCamera:
         # (segment, its rays (indices into dirs; None: all), their directions, entry t)
         queue: deque = deque([(self._containing(o), None, dirs, None)])
         hops = 0
-        while queue:
-            s, idx, d, t_in = queue.popleft()
-            seg = self._segments[s]
-            hops += 1
-            # where each ray leaves the segment (rays face away from their entry port: d·n < 0)
-            dn = seg.pn.astype(_F32) @ d
-            with np.errstate(divide="ignore", invalid="ignore"):
+        # one errstate for the whole walk (entering one costs microseconds, per hop it added up)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            while queue:
+                s, idx, d, t_in = queue.popleft()
+                seg = self._segments[s]
+                hops += 1
+                # where each ray leaves the segment (rays face away from their entry port: d·n < 0)
+                dn = seg.pn32 @ d
                 tp = (seg.po - seg.pn @ o).astype(_F32)[:, None] / dn
-            tp[dn <= 0.0] = np.inf
-            port = (tp[1] < tp[0]).astype(np.int64)
-            t_port = np.minimum(tp[0], tp[1])
-            for k in range(2, len(tp)):
-                port[tp[k] < t_port] = k
-                t_port = np.minimum(t_port, tp[k])
-            if seg.cone_group is not None:
-                t_hit = _cone_hits(seg.cone_group, o, d)
-            else:
-                assert seg.torus_group is not None
-                t_hit = _torus_hits(seg.torus_group, o, d, t_in, t_port, far)
-            hit = t_hit <= t_port
-            if idx is None:
-                depth[hit] = t_hit[hit]
-            else:
-                depth[idx[hit]] = t_hit[hit]
-            go_on = ~hit & (t_port < far) & (seg.partner[port] >= 0)
-            if hops > _MAX_HOPS or not go_on.any():
-                continue
-            sel = np.flatnonzero(go_on)
-            ports = port[sel]
-            for k in np.flatnonzero(np.bincount(ports, minlength=len(tp))):
-                sub = sel if (ports == k).all() else sel[ports == k]
-                rays = sub if idx is None else idx[sub]
-                queue.append((int(seg.partner[k]), rays, np.take(d, sub, axis=1), t_port[sub]))
+                tp[dn <= 0.0] = np.inf
+                port = (tp[1] < tp[0]).astype(np.int64)
+                t_port = np.minimum(tp[0], tp[1])
+                for k in range(2, len(tp)):
+                    port[tp[k] < t_port] = k
+                    t_port = np.minimum(t_port, tp[k])
+                if seg.cone_group is not None:
+                    t_hit = _cone_hits(seg.cone_group, o, d)
+                else:
+                    assert seg.torus_group is not None
+                    t_hit = _torus_hits(seg.torus_group, o, d, t_in, t_port, far)
+                hit = t_hit <= t_port
+                if idx is None:
+                    depth[hit] = t_hit[hit]
+                else:
+                    depth[idx[hit]] = t_hit[hit]
+                go_on = ~hit & (t_port < far) & (seg.partner[port] >= 0)
+                if hops > _MAX_HOPS or not go_on.any():
+                    continue
+                sel = np.flatnonzero(go_on)
+                ports = port[sel]
+                for k in np.flatnonzero(np.bincount(ports, minlength=len(tp))):
+                    sub = sel if (ports == k).all() else sel[ports == k]
+                    rays = sub if idx is None else idx[sub]
+                    queue.append((int(seg.partner[k]), rays, np.take(d, sub, axis=1), t_port[sub]))
         return np.where(depth <= far, depth, np.inf)
 
     def render(self, position: np.ndarray, forward: np.ndarray, up: np.ndarray) -> np.ndarray:
