@@ -112,11 +112,11 @@ def test_kill_and_resume(tmp_path: Path) -> None:
            "--timesteps", "100000", "--out", str(out), "--no-progress", *TINY_FLAGS]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     latest = out / "checkpoints" / "latest.json"
-    deadline = time.monotonic() + 90
+    deadline = time.monotonic() + 240  # generous: a loaded CI machine, torch and numba imports
     try:
         while not latest.exists():
             assert proc.poll() is None, proc.stderr.read().decode() if proc.stderr else ""
-            assert time.monotonic() < deadline, "no checkpoint within 90 s"
+            assert time.monotonic() < deadline, "no checkpoint within 240 s"
             time.sleep(0.2)
     finally:
         os.kill(proc.pid, signal.SIGKILL)
