@@ -23,7 +23,6 @@ aligned robot.
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -48,10 +47,10 @@ from piratenav.robot.scripted import (
     RunStopped,
     ScriptedConfig,
     ScriptedController,
+    check_run_options,
     plan_scripted_route,
-    route_line,
+    start_run,
 )
-from piratenav.sim.world import build_world
 
 
 @dataclass
@@ -275,23 +274,13 @@ def run_hierarchy(network: PipeNetwork, *, target: int | None = None, seed: int 
     ``frame_every`` control steps of 0.01 s.
     """
     t_wall = time.perf_counter()
-    if isinstance(frame_every, bool) or not isinstance(frame_every, (int, np.integer)) \
-            or frame_every < 1:
-        raise InputError("frame_every", f"must be a positive integer, got {frame_every!r}")
-    if max_sim_time is not None and not (isinstance(max_sim_time, (int, float))
-                                         and math.isfinite(max_sim_time) and max_sim_time > 0):
-        raise InputError("max_sim_time", f"must be a positive number of seconds, got "
-                         f"{max_sim_time!r}")
+    check_run_options(frame_every, max_sim_time)
     registry = registry or build_registry()
     order, tgt, _ = plan_scripted_route(network, target=target)
-    rng = np.random.default_rng(seed)
-    roll = float(rng.uniform(-math.pi, math.pi)) if start_roll is None else float(start_roll)
+    ctl, roll, rng = start_run(network, order, seed, start_roll, robot, config, max_sim_time,
+                               on_frame, frame_every)
     noise = np.random.default_rng(int(rng.integers(2**63)))
-    world = build_world(network, robot, roll=roll)
-    route = route_line(network, order)
-    limit = max_sim_time if max_sim_time is not None else 60.0 + 60.0 * len(route.bends)
-    ctl = ScriptedController(world, route, config, max_sim_time=limit, on_frame=on_frame,
-                             frame_every=frame_every)
+    world = ctl.world
     top = TopLevel(OptionContext(ctl, noise), registry)
     reason = top.run()
     return HierarchyResult(

@@ -1089,6 +1089,34 @@ def plan_scripted_route(network: PipeNetwork, goal: Goal | str | None = None,
     return order, route.target, outlets
 
 
+def check_run_options(frame_every: object, max_sim_time: object) -> None:
+    """One-line errors for a run's ``frame_every`` and ``max_sim_time``."""
+    if isinstance(frame_every, bool) or not isinstance(frame_every, (int, np.integer)) \
+            or frame_every < 1:
+        raise InputError("frame_every", f"must be a positive integer, got {frame_every!r}")
+    if max_sim_time is not None and not (isinstance(max_sim_time, (int, float))
+                                         and math.isfinite(max_sim_time) and max_sim_time > 0):
+        raise InputError("max_sim_time", f"must be a positive number of seconds, got "
+                         f"{max_sim_time!r}")
+
+
+def start_run(network: PipeNetwork, order: Sequence[int], seed: int, start_roll: float | None,
+              robot: RobotConfig | None, config: ScriptedConfig | None,
+              max_sim_time: float | None, on_frame: FrameCallback | None, frame_every: int
+              ) -> tuple[ScriptedController, float, np.random.Generator]:
+    """The world and controller of a route run: the start roll drawn from ``seed`` (uniform in
+    [−π, π), unless ``start_roll``), the time limit 60 s plus 60 s per bend unless
+    ``max_sim_time``. Returns (controller, roll, the seed's generator after the roll)."""
+    rng = np.random.default_rng(seed)
+    roll = float(rng.uniform(-math.pi, math.pi)) if start_roll is None else float(start_roll)
+    world = build_world(network, robot, roll=roll)
+    route = route_line(network, order)
+    limit = max_sim_time if max_sim_time is not None else 60.0 + 60.0 * len(route.bends)
+    ctl = ScriptedController(world, route, config, max_sim_time=limit, on_frame=on_frame,
+                             frame_every=frame_every)
+    return ctl, roll, rng
+
+
 def run_scripted(network: PipeNetwork, *, goal: Goal | str | None = None, target: int | None = None,
                  seed: int = 0, max_sim_time: float | None = None,
                  on_frame: FrameCallback | None = None, frame_every: int = 4,
@@ -1103,21 +1131,11 @@ def run_scripted(network: PipeNetwork, *, goal: Goal | str | None = None, target
     control steps (0.01 s each). ``max_sim_time`` defaults to 60 s plus 60 s per bend.
     """
     t_wall = time.perf_counter()
-    if isinstance(frame_every, bool) or not isinstance(frame_every, (int, np.integer)) \
-            or frame_every < 1:
-        raise InputError("frame_every", f"must be a positive integer, got {frame_every!r}")
-    if max_sim_time is not None and not (isinstance(max_sim_time, (int, float))
-                                         and math.isfinite(max_sim_time) and max_sim_time > 0):
-        raise InputError("max_sim_time", f"must be a positive number of seconds, got "
-                         f"{max_sim_time!r}")
+    check_run_options(frame_every, max_sim_time)
     order, tgt, outlets = plan_scripted_route(network, goal, target)
-    rng = np.random.default_rng(seed)
-    roll = float(rng.uniform(-math.pi, math.pi)) if start_roll is None else float(start_roll)
-    world = build_world(network, robot, roll=roll)
-    route = route_line(network, order)
-    limit = max_sim_time if max_sim_time is not None else 60.0 + 60.0 * len(route.bends)
-    ctl = ScriptedController(world, route, config, max_sim_time=limit, on_frame=on_frame,
-                             frame_every=frame_every)
+    ctl, roll, _ = start_run(network, order, seed, start_roll, robot, config, max_sim_time,
+                             on_frame, frame_every)
+    world = ctl.world
     reason = ctl.follow()
     success = reason == "reached target"
     return ScriptedResult(
