@@ -26,7 +26,7 @@ from piratenav.rl.tune import (
     METRIC,
     TABLE_5_1,
     ClipToSpace,
-    Param,
+    SearchParam,
     TuneSettings,
     perturbation_events,
     pick_best,
@@ -69,15 +69,15 @@ def test_space_edits_and_clipping() -> None:
         with pytest.raises(InputError) as err:
             search_space("clamp-drive", bad)
         assert err.value.field == "--space"
-    with pytest.raises(InputError):
-        Param("k", choices=())
+    with pytest.raises(ValueError):
+        SearchParam(choices=())
 
 
 def test_tune_uses_the_config_space(tmp_path: Path) -> None:
     """The searched space is the config's ``tune`` group: a ``--config`` file's, with ``--set
     tune.*`` keys and then ``--space`` edits on top; population and perturbation interval
     default to the group's."""
-    from piratenav.rl.config import SearchParam, make_config
+    from piratenav.rl.config import make_config
 
     file_config = make_config("clamp-drive", {"tune.space": {
         "ppo.gamma": "0.8:0.95", "ppo.learning_rate": "1e-5,1e-4", "ppo.ent_coef": "0.005:0.01"},
@@ -98,8 +98,7 @@ def test_tune_uses_the_config_space(tmp_path: Path) -> None:
     run = settings.search_config()
     assert run.ppo.n_steps == 256 and run.train.n_envs == 1
     assert run.tune.space["ppo.gamma"] == SearchParam(low=0.85, high=0.9)
-    assert {k: p.to_dict() for k, p in space.items()} == {
-        k: p.model_dump() for k, p in run.tune.space.items()}
+    assert space == run.tune.space
     # the trials start from the same base config
     trial = trial_run_config("clamp-drive", settings.overrides, {"ppo.gamma": 0.87}, 3,
                              base=settings.config)
@@ -261,7 +260,7 @@ def test_run_tune_hands_the_config_space_to_ray(tmp_path: Path,
     itself is never started."""
     from ray import tune as ray_tune
 
-    import piratenav.rl.tune as tune_mod
+    import piratenav.rl.tune.run as run_mod
     from piratenav.rl.config import make_config
 
     seen: dict[str, Any] = {}
@@ -275,7 +274,7 @@ def test_run_tune_hands_the_config_space_to_ray(tmp_path: Path,
             raise _Stop
 
     monkeypatch.setattr(ray_tune, "Tuner", FakeTuner)
-    monkeypatch.setattr(tune_mod, "_init_ray", lambda address, verbose: False)
+    monkeypatch.setattr(run_mod, "init_ray", lambda address, verbose: False)
     path = tmp_path / "agent.json"
     path.write_text(make_config("clamp-drive", {
         "tune.space": {"ppo.gamma": "0.8:0.95", "ppo.learning_rate": "1e-5,1e-4",

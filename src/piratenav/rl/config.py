@@ -210,6 +210,26 @@ class SearchParam(_Frozen):
             return "one of " + ", ".join(f"{c:g}" for c in self.choices)
         return f"uniform [{self.low:g}, {self.high:g}]"
 
+    def domain(self) -> Any:
+        """Ray Tune's sampling domain: a uniform choice from the list, or uniform in the range."""
+        from ray import tune
+
+        if self.choices is not None:
+            return tune.choice(list(self.choices))
+        return tune.uniform(float(self.low), float(self.high))  # type: ignore[arg-type]
+
+    def mutation(self) -> Any:
+        """PBT's ``hyperparam_mutations`` entry: the list (one step along it) or the range."""
+        if self.choices is not None:
+            return list(self.choices)
+        return self.domain()
+
+    def clip(self, value: float) -> float:
+        """``value`` back into the space: the nearest choice, or clipped into [low, high]."""
+        if self.choices is not None:
+            return value if value in self.choices else min(self.choices, key=lambda c: abs(c - value))
+        return float(min(max(value, self.low), self.high))  # type: ignore[type-var]
+
 
 #: Table 5.1, the default search space (λ: see :data:`SB3_MAX_LAMBDA`).
 TABLE_5_1: dict[str, SearchParam] = {
