@@ -378,15 +378,17 @@ def ray_local() -> Any:
 
 @pytest.fixture(scope="module")
 def smoke(ray_local: Any, tmp_path_factory: pytest.TempPathFactory) -> Any:
-    """Two trials, a perturbation at iteration 2 (the worse one clones the better), trial 1
-    crashing once at iteration 3 (retried from its last checkpoint), three iterations."""
+    """Two trials, a perturbation at iteration 2 (the worse one clones the better), trial 1's
+    worker process killing itself once before iteration 3 (retried from its last checkpoint),
+    three iterations."""
     from piratenav.rl.tune import run_tune
 
     root = tmp_path_factory.mktemp("pbt")
     settings = TuneSettings(
         agent="clamp-drive", population=2, perturbation_interval=2, iterations=3,
         out=str(root / "out"), overrides=dict(TINY), resample_probability=0.0,
-        fault={"trial_index": 1, "iteration": 3, "marker": str(root / "crashed")},
+        fault={"trial_index": 1, "iteration": 3, "marker": str(root / "crashed"),
+               "kind": "exit"},
         record_restores=str(root / "restores"))
     t0 = time.monotonic()
     outcome = run_tune(settings, verbose=False)
@@ -416,6 +418,38 @@ def test_smoke_two_trials_one_perturbation(smoke: Any) -> None:
     assert [r["iteration"] for r in rows] == [1, 2, 3]
     assert rows[-1]["restored_iteration"] == 2
     print(f"smoke run: {wall:.1f} s")
+
+
+@needs_ray
+def test_killed_trial_retried_from_its_last_checkpoint(smoke: Any) -> None:
+    """A trial whose worker process dies mid-run (``os._exit`` before iteration 3) is retried by
+    Ray (``FailureConfig.max_failures``) from the checkpoint it last reported (iteration 2), not
+    from scratch: the retry loads exactly those weights and finishes the run."""
+    import torch
+
+    from piratenav.rl.tune import read_history
+
+    outcome, settings, root, _ = smoke
+    tid, killed_at = (root / "crashed").read_text().split()
+    assert killed_at == "3" and tid.endswith("_00001")
+    mine = [r for r in read_history(outcome.out) if r["trial_id"] == tid]
+    (last,) = [r for r in mine if r["iteration"] == 3]
+    retry = [r for r in mine if r["session"] == last["session"]]
+    assert [r["iteration"] for r in retry] == [3] and last["restored_iteration"] == 2
+    assert len({r["session"] for r in mine}) >= 2
+    record = json.loads((root / "restores" / f"{tid}-{last['session']}.json").read_text())
+    assert record["iteration"] == 2 and record["sha"] == last["restored_sha"]
+    exp = Path(outcome.experiment)
+    (source_dir,) = exp.glob(f"*_{record['from']}_*")  # its own, or its donor's after a clone
+    restored = torch.load(Path(str(root / "restores" / f"{tid}-{last['session']}.pt")),
+                          weights_only=True)
+    saved = _policy_tensors(_checkpoint_at(source_dir, 2))
+    assert restored.keys() == saved.keys()
+    assert all(torch.equal(restored[n], saved[n]) for n in saved)
+    # Ray counted the death as a failure of that trial (and of no other)
+    errors = {p.parent.name for p in exp.glob("*/error.txt")}
+    assert len(errors) == 1 and tid in errors.pop()
+    assert outcome.summary["errors"] == [] and outcome.summary["iterations_done"]["1"] == 3
 
 
 def _policy_tensors(model_zip: Path) -> dict[str, Any]:
