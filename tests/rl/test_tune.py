@@ -1,6 +1,8 @@
-"""Population based training (piratenav.rl.tune): search space, bookkeeping, and three real Ray
-runs on tiny budgets — a two-trial run with one perturbation and one injected crash, the clone's
-weights against the donor's checkpoint, and a run killed with SIGKILL and resumed."""
+"""Population based training (piratenav.rl.tune) end to end: the CLI's error lines,
+``tune-compare``, and real Ray runs on tiny budgets — a two-trial run with one perturbation and
+one trial whose worker process kills itself (retried from its checkpoint), the clone's weights
+against the donor's checkpoint, and a driver killed with SIGKILL and resumed. The search space
+and the outputs have their own files (test_tune_space.py, test_tune_results.py)."""
 
 from __future__ import annotations
 
@@ -13,177 +15,18 @@ import subprocess
 import sys
 import time
 import zipfile
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import pytest
 
 from piratenav.cli import main
-from piratenav.errors import InputError
 from piratenav.rl.config import load_config
-from piratenav.rl.tune import (
-    METRIC,
-    TABLE_5_1,
-    ClipToSpace,
-    SearchParam,
-    TuneSettings,
-    perturbation_events,
-    pick_best,
-    sb3_value,
-    search_space,
-    trial_run_config,
-    trial_timelines,
-)
+from piratenav.rl.tune import TABLE_5_1, TuneSettings
 
 #: Budgets for CI: 16-step iterations, 8-step episodes (0.4 s at control_dt 0.05), one epoch.
 TINY = {"ppo.n_steps": 16, "ppo.batch_size": 16, "ppo.n_epochs": 1, "train.n_envs": 1,
         "env.max_episode_seconds": 0.4}
-
-
-# ----------------------------------------------------------------------------- no Ray needed
-
-
-def test_table_5_1_and_lambda_clip() -> None:
-    assert TABLE_5_1["ppo.learning_rate"].choices == (5e-6, 1e-5, 5e-5, 1e-4, 5e-4, 1e-3)
-    assert (TABLE_5_1["ppo.gamma"].low, TABLE_5_1["ppo.gamma"].high) == (0.7, 0.9997)
-    assert (TABLE_5_1["ppo.gae_lambda"].low, TABLE_5_1["ppo.gae_lambda"].high) == (0.7, 1.2)
-    assert (TABLE_5_1["ppo.clip_range"].low, TABLE_5_1["ppo.clip_range"].high) == (0.1, 0.3)
-    assert (TABLE_5_1["ppo.ent_coef"].low, TABLE_5_1["ppo.ent_coef"].high) == (0.001, 0.02)
-    assert sb3_value("ppo.gae_lambda", 1.14) == 1.0 and sb3_value("ppo.gae_lambda", 0.9) == 0.9
-    assert sb3_value("ppo.gamma", 0.95) == 0.95
-    cfg = trial_run_config("clamp-drive", {}, {"ppo.gae_lambda": 1.2, "ppo.gamma": 0.8}, 7)
-    assert cfg.ppo.gae_lambda == 1.0 and cfg.ppo.gamma == 0.8 and cfg.train.seed == 7
-
-
-def test_space_edits_and_clipping() -> None:
-    space = search_space("clamp-drive", {"ppo.gamma": "0.8:0.99", "ppo.ent_coef": "off",
-                                         "ppo.learning_rate": "1e-4,3e-4", "ppo.vf_coef": "0.3:1"})
-    assert "ppo.ent_coef" not in space and space["ppo.gamma"].high == 0.99
-    assert space["ppo.learning_rate"].choices == (1e-4, 3e-4) and "ppo.vf_coef" in space
-    clip = ClipToSpace(space)
-    out = clip({"ppo.gamma": 0.99 * 1.2, "ppo.vf_coef": 0.1, "ppo.learning_rate": 2.9e-4, "x": 5})
-    assert out == {"ppo.gamma": 0.99, "ppo.vf_coef": 0.3, "ppo.learning_rate": 3e-4, "x": 5}
-    for bad in ({"ppo.gamma": "0.5:1.5"}, {"ppo.gamma": "abc"}, {"ppo.gamma": "0.9:0.8"},
-                {"env.max_episode_seconds": "1:2"}, {"ppo.nope": "1:2"}):
-        with pytest.raises(InputError) as err:
-            search_space("clamp-drive", bad)
-        assert err.value.field == "--space"
-    with pytest.raises(ValueError):
-        SearchParam(choices=())
-
-
-def test_tune_uses_the_config_space(tmp_path: Path) -> None:
-    """The searched space is the config's ``tune`` group: a ``--config`` file's, with ``--set
-    tune.*`` keys and then ``--space`` edits on top; population and perturbation interval
-    default to the group's."""
-    from piratenav.rl.config import make_config
-
-    file_config = make_config("clamp-drive", {"tune.space": {
-        "ppo.gamma": "0.8:0.95", "ppo.learning_rate": "1e-5,1e-4", "ppo.ent_coef": "0.005:0.01"},
-        "tune.population": 5, "tune.perturbation_interval": 7, "ppo.n_steps": 256})
-    settings = TuneSettings(
-        agent="clamp-drive", out=str(tmp_path / "t"), config=file_config.model_dump(mode="json"),
-        overrides={"tune.space.ppo.clip_range": "0.15:0.2", "train.n_envs": 1},
-        space_edits={"ppo.ent_coef": "off", "ppo.gamma": "0.85:0.9"})
-    space = settings.space()
-    assert list(space) == ["ppo.gamma", "ppo.learning_rate", "ppo.clip_range"]
-    assert (space["ppo.gamma"].low, space["ppo.gamma"].high) == (0.85, 0.9)
-    assert space["ppo.learning_rate"].choices == (1e-5, 1e-4)
-    assert (space["ppo.clip_range"].low, space["ppo.clip_range"].high) == (0.15, 0.2)
-    resolved = settings.resolved()
-    assert (resolved.population, resolved.perturbation_interval) == (5, 7)
-    resolved.check()
-    assert replace(settings, population=3).resolved().population == 3
-    run = settings.search_config()
-    assert run.ppo.n_steps == 256 and run.train.n_envs == 1
-    assert run.tune.space["ppo.gamma"] == SearchParam(low=0.85, high=0.9)
-    assert space == run.tune.space
-    # the trials start from the same base config
-    trial = trial_run_config("clamp-drive", settings.overrides, {"ppo.gamma": 0.87}, 3,
-                             base=settings.config)
-    assert trial.ppo.n_steps == 256 and trial.ppo.gamma == 0.87 and trial.train.seed == 3
-    # the agent's defaults: Table 5.1 and 12 / 50
-    plain = TuneSettings(agent="clamp-drive").resolved()
-    assert (plain.population, plain.perturbation_interval) == (12, 50)
-    assert plain.space() == TABLE_5_1
-    # every value is checked against the rest of the config; errors name where it came from
-    small = {"ppo.n_steps": 64, "ppo.batch_size": 64, "train.n_envs": 1}
-    with pytest.raises(InputError) as err:
-        search_space("clamp-drive", fixed={**small, "tune.space.ppo.n_steps": "32,64"})
-    assert err.value.field == "tune.space.ppo.n_steps" and "batch_size" in err.value.message
-    with pytest.raises(InputError) as err:
-        search_space("clamp-drive", {"ppo.n_steps": "32,64"}, fixed=small)
-    assert err.value.field == "--space"
-    with pytest.raises(InputError) as err:
-        search_space("clamp-drive", fixed={"tune.space.ppo.gamma": "0.9:0.8"})
-    assert err.value.field == "--set tune.space.ppo.gamma"
-    with pytest.raises(InputError) as err:
-        search_space("clamp-drive", fixed={"tune.space": {}})
-    assert err.value.field == "tune.space" and "nothing left" in err.value.message
-
-
-def test_collect_writes_the_searched_space(tmp_path: Path) -> None:
-    """``best_config.json`` carries the run's space (and population, interval) in its ``tune``
-    group, so ``tune --config best_config.json`` searches the same space again."""
-    from piratenav.rl.tune import HISTORY_FILE, collect
-
-    out = tmp_path / "out"
-    out.mkdir()
-    settings = TuneSettings(
-        agent="clamp-drive", out=str(out), population=2, iterations=2,
-        overrides={"tune.space": {"ppo.learning_rate": "1e-4,5e-4"},
-                   "tune.perturbation_interval": 2, "train.n_envs": 1},
-        space_edits={"ppo.gamma": "0.9:0.95"})
-    rows = [_row("x_00000", 1, 1.0, 0), _row("x_00000", 2, 2.0, 0),
-            _row("x_00001", 1, 3.0, 0, lr=5e-4), _row("x_00001", 2, 4.0, 0, lr=5e-4)]
-    for r in rows:
-        r["ppo.gamma"] = r["sb3.gamma"] = 0.93
-    (out / HISTORY_FILE).write_text("".join(json.dumps(r) + "\n" for r in rows))
-    best, summary = collect(settings)
-    assert best["searched"] == {"ppo.learning_rate": 5e-4, "ppo.gamma": 0.93}
-    assert summary["space"] == {"ppo.learning_rate": "one of 0.0001, 0.0005",
-                                "ppo.gamma": "uniform [0.9, 0.95]"}
-    assert summary["population"] == 2 and summary["perturbation_interval"] == 2
-    config = load_config(out / "best_config.json")
-    assert config.ppo.learning_rate == 5e-4 and config.ppo.gamma == 0.93
-    assert config.train.n_envs == 1
-    assert json.loads(config.to_json())["tune"] == {
-        "population": 2, "perturbation_interval": 2,
-        "space": {"ppo.gamma": {"low": 0.9, "high": 0.95},
-                  "ppo.learning_rate": {"choices": [1e-4, 5e-4]}}}
-    assert "tune." not in best["train_command"]
-
-
-def _row(tid: str, it: int, reward: float, session: int, src: str = "", src_it: int = 0,
-         lr: float = 1e-4) -> dict[str, Any]:
-    return {"trial_id": tid, "iteration": it, METRIC: reward, "session": session,
-            "restored_from": src, "restored_iteration": src_it, "trial_index": int(tid[-1]),
-            "ppo.learning_rate": lr, "sb3.learning_rate": lr, "success_rate": 0.5,
-            "timesteps": it * 16}
-
-
-def test_timelines_events_best() -> None:
-    a, b = "x_00000", "x_00001"
-    rows = [_row(a, 1, 1.0, 0), _row(a, 2, 2.0, 0), _row(b, 1, 5.0, 0), _row(b, 2, 6.0, 0),
-            # b is better: a clones b at iteration 2 with a new learning rate ...
-            _row(a, 3, 7.0, 1, b, 2, lr=5e-4), _row(b, 3, 6.5, 1, b, 2),
-            # ... then a crashes and is retried from the same donor checkpoint: not a new clone
-            _row(a, 3, 7.5, 2, b, 2, lr=5e-4), _row(a, 4, 9.0, 2, b, 2, lr=5e-4),
-            _row(b, 4, 6.0, 2, b, 2)]
-    tl = trial_timelines(rows, ["ppo.learning_rate"])
-    assert [r["iteration"] for r in tl[a]] == [1, 2, 3, 4]
-    assert tl[a][2][METRIC] == 7.5  # the retried iteration's row wins
-    assert [r["segment"] for r in tl[a]] == [0, 0, 1, 1]
-    events = perturbation_events(tl, ["ppo.learning_rate"])
-    assert len(events) == 1
-    assert events[0]["trial"] == a and events[0]["donor"] == b and events[0]["iteration"] == 2
-    assert events[0]["old"] == {"ppo.learning_rate": 1e-4}
-    assert events[0]["new"] == {"ppo.learning_rate": 5e-4}
-    best = pick_best(tl, ["ppo.learning_rate"], period=2)
-    assert best["trial"] == a and best["iterations"] == [3, 4]
-    assert best["searched"] == {"ppo.learning_rate": 5e-4}
-    assert math.isclose(best["mean_reward_per_episode"], 8.25)
 
 
 def test_cli_errors(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
@@ -240,6 +83,23 @@ def test_compare_table_6_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
     assert main(argv) == 0
     capsys.readouterr()
     assert main([*argv[:7], "64", *argv[8:]]) == 2
+
+
+def test_fault_hook_fires_once(tmp_path: Path) -> None:
+    """The test hook behind the crash tests: only the named trial, only before the named
+    iteration, only while its marker is absent (so the retry goes on)."""
+    from piratenav.rl.tune import inject_fault
+
+    marker = tmp_path / "crashed"
+    fault = {"trial_index": 1, "iteration": 3, "marker": str(marker)}
+    for index, iteration in ((0, 3), (1, 2), (1, 4)):
+        inject_fault(fault, index, iteration, f"x_0000{index}")
+    inject_fault(None, 1, 3, "x_00001")
+    assert not marker.exists()
+    with pytest.raises(RuntimeError, match="injected fault in trial x_00001 at iteration 3"):
+        inject_fault(fault, 1, 3, "x_00001")
+    assert marker.read_text() == "x_00001 3\n"
+    inject_fault({**fault, "kind": "exit"}, 1, 3, "x_00001")  # the retry: no second death
 
 
 # ----------------------------------------------------------------------------- real Ray runs

@@ -78,8 +78,9 @@ def compare(agent: str, tuned: RunConfig, seeds: int = 3, out: str | Path | None
         for (name, seed, _, _), a in zip(jobs_list, args):
             results.append(_train_and_evaluate(*a))
             if verbose:
-                print(f"{name} seed {seed}: evaluation success {results[-1][0]['success_rate']:.1%} "
-                      f"({results[-1][0]['episodes']} episodes)", flush=True)
+                done = results[-1][0]
+                print(f"{name} seed {seed}: evaluation success {done['success_rate']:.1%} "
+                      f"({done['episodes']} episodes)", flush=True)
     else:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
