@@ -6,6 +6,12 @@ each; at every perturbation boundary and every ``checkpoint_interval`` iteration
 model (and VecNormalize statistics) in the trainer's run layout (:mod:`piratenav.rl.train`). Any
 start of a trial — a fresh one, a clone, a crash retry, a resumed run — restores the checkpoint
 Ray hands it (:func:`ray.tune.get_checkpoint`): a clone its donor's, a retry its own last one.
+
+It builds on the trainer's public pieces (``algorithm_class``, ``hyperparameters``,
+``save_checkpoint``, ``latest_checkpoint``, ``make_train_vec_env``, ``policy_spec``) instead of
+calling :func:`piratenav.rl.train.train`: PBT needs one iteration at a time with the env kept
+alive in between, and a restore that applies *new* hyperparameters to someone else's weights
+(:func:`build_model`).
 """
 
 from __future__ import annotations
