@@ -359,13 +359,20 @@ def _cmd_eval(args: argparse.Namespace) -> int:
 
     result = evaluate(args.agent, policy=args.policy, episodes=args.episodes, seed=args.seed,
                       deterministic=args.deterministic, env_overrides=_rl_env_overrides(args),
-                      log=None if args.json else print)
+                      log=None if args.json else print, onnx=args.onnx)
     if args.json:
         print(json.dumps(result))
     else:
         print(f"{result['agent']}: success {100 * result['success_rate']:.1f}% of "
               f"{result['episodes']} episodes, wrong target {100 * result['wrong_target_rate']:.1f}%, "
               f"mean reward {result['mean_reward']:.1f}, mean distance {result['mean_distance']:.2f} m")
+    return 0
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from piratenav.rl.export import export_onnx
+
+    print(json.dumps(export_onnx(args.agent, args.onnx, policy=args.policy)))
     return 0
 
 
@@ -422,8 +429,19 @@ def add_rl_parsers(sub: Any) -> None:
                     help="act with the Gaussian's mean (default: sample, as in training)")
     ev.add_argument("--set", action="append", metavar="env.KEY=VALUE",
                     help="override an env option of the policy's config (repeatable)")
+    ev.add_argument("--onnx", type=Path, metavar="FILE",
+                    help="run an exported policy (piratenav export) through onnxruntime, "
+                         "without torch; it acts with the mean action")
     ev.add_argument("--json", action="store_true", help="last line: one JSON object")
     ev.set_defaults(func=_cmd_eval)
+
+    ex = sub.add_parser("export", help="write a policy as ONNX for the robot's own computer")
+    ex.add_argument("agent", type=_agent_name, help=f"one of {agents}")
+    ex.add_argument("--policy", type=Path, help="model .zip or run directory (default: the "
+                                                "shipped policy)")
+    ex.add_argument("--onnx", type=Path, metavar="OUT", required=True,
+                    help="the ONNX file to write (inputs image, state[, goal]; output action)")
+    ex.set_defaults(func=_cmd_export)
 
     pl = sub.add_parser("plot", help="PNGs of a training run (figs. 6.4, 6.6, 6.9 style)")
     pl.add_argument("run_dir", type=Path)

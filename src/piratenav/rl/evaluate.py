@@ -9,6 +9,9 @@ Actions are sampled from the policy's Gaussian by default, as during training (t
 success rates are training-time rates). ``deterministic=True`` acts with the mean instead; with
 the drive tasks' forced-forward wheels (speed = |a|·8 rad/s) a policy whose wheel means sit
 near 0 drives slowly that way, since the sampled |a| is what moves it.
+
+``onnx=FILE`` evaluates an exported policy (:mod:`piratenav.rl.export`) through onnxruntime on
+the CPU instead: no torch call on the action path, the mean action, the same summary.
 """
 
 from __future__ import annotations
@@ -81,51 +84,49 @@ def load_model(path: Path, config: RunConfig | None) -> Any:
             raise InputError("--policy", f"{path}: not a PPO model ({err})") from None
 
 
-def evaluate(agent: str, policy: str | Path | None = None, episodes: int = 200, seed: int = 0,
-             deterministic: bool = False, env_overrides: dict[str, Any] | None = None,
-             log: Callable[[str], Any] | None = None) -> dict[str, Any]:
-    """Run ``episodes`` fresh-seed episodes of ``policy`` on ``agent``'s env; the §6.1 figures."""
-    import gymnasium as gym
-    import torch
+def _check_state_shape(source: Path, expects: tuple[int, ...], env: Any) -> None:
+    gives = tuple(env.observation_space["state"].shape)
+    if tuple(expects) != gives:
+        field = "--onnx" if source.suffix == ".onnx" else "--policy"
+        raise InputError(field, f"{source} expects state of shape {tuple(expects)}, the env "
+                                f"gives {gives} (action space?)")
 
-    from piratenav.rl.envs import SeededEpisodes, eval_seed
 
-    if agent not in ENV_ID:
-        raise InputError("agent", f"unknown agent {agent!r}; allowed: {', '.join(ENV_ID)}")
-    if episodes < 1:
-        raise InputError("--episodes", f"must be at least 1, got {episodes}")
-    if seed < 0:
-        raise InputError("--seed", f"must be >= 0, got {seed}")
-    torch.set_num_threads(1)
-    path, config = resolve_policy(agent, policy)
-    env_kwargs = dict(config.env) if config is not None else {}
-    env_kwargs.update(env_overrides or {})
-    try:
-        env = SeededEpisodes(gym.make(ENV_ID[agent], **env_kwargs), lambda k: eval_seed(seed, k))
-    except InputError as err:
-        raise InputError(f"env.{err.field}", err.message) from None
-    model = load_model(path, config)
-    if model.observation_space["state"].shape != env.observation_space["state"].shape:
-        raise InputError("--policy", f"{path} expects state of shape "
-                                     f"{model.observation_space['state'].shape}, the env gives "
-                                     f"{env.observation_space['state'].shape} (action space?)")
+def _torch_actor(model: Any, deterministic: bool, norm: Any | None
+                 ) -> tuple[Callable[[], None], Callable[[dict[str, Any]], Any]]:
+    """(reset, act) of a loaded SB3 model, carrying a recurrent policy's LSTM state."""
+    from piratenav.rl.export import normalize_obs
+
     recurrent = hasattr(model.policy, "lstm_actor")
+    memory: dict[str, Any] = {}
+
+    def reset() -> None:
+        memory.update(state=None, start=np.ones((1,), dtype=bool))
+
+    def act(obs: dict[str, Any]) -> Any:
+        obs = normalize_obs(norm, obs)
+        if not recurrent:
+            return model.predict(obs, deterministic=deterministic)[0]
+        action, memory["state"] = model.predict(obs, state=memory["state"],
+                                                episode_start=memory["start"],
+                                                deterministic=deterministic)
+        memory["start"] = np.zeros((1,), dtype=bool)
+        return action
+
+    return reset, act
+
+
+def run_episodes(env: Any, reset: Callable[[], None], act: Callable[[dict[str, Any]], Any],
+                 episodes: int, log: Callable[[str], Any] | None = None) -> list[dict[str, Any]]:
+    """``episodes`` episodes of ``act`` (``reset()`` before each); one §6.1 row per episode."""
     rows: list[dict[str, Any]] = []
-    t0 = time.monotonic()
     for k in range(episodes):
         obs, info = env.reset()
-        state = None
-        start = np.ones((1,), dtype=bool)
+        reset()
         total = 0.0
         length = 0
         while True:
-            if recurrent:
-                action, state = model.predict(obs, state=state, episode_start=start,
-                                              deterministic=deterministic)
-                start = np.zeros((1,), dtype=bool)
-            else:
-                action, _ = model.predict(obs, deterministic=deterministic)
-            obs, reward, terminated, truncated, info = env.step(action)
+            obs, reward, terminated, truncated, info = env.step(act(obs))
             total += float(reward)
             length += 1
             if terminated or truncated:
@@ -135,10 +136,66 @@ def evaluate(agent: str, policy: str | Path | None = None, episodes: int = 200, 
         if log is not None and ((k + 1) % 20 == 0 or k + 1 == episodes):
             done = sum(r["success"] for r in rows)
             log(f"{k + 1}/{episodes} episodes, {done} successes")
+    return rows
+
+
+def evaluate(agent: str, policy: str | Path | None = None, episodes: int = 200, seed: int = 0,
+             deterministic: bool = False, env_overrides: dict[str, Any] | None = None,
+             log: Callable[[str], Any] | None = None, onnx: str | Path | None = None
+             ) -> dict[str, Any]:
+    """Run ``episodes`` fresh-seed episodes of ``policy`` on ``agent``'s env; the §6.1 figures.
+
+    With ``onnx`` (a file of :func:`piratenav.rl.export.export_onnx`) the actions come from
+    onnxruntime instead, without torch; an exported policy acts with its mean, so the result
+    is ``deterministic``. The env is then built from the run config stored in the file.
+    """
+    import gymnasium as gym
+
+    from piratenav.rl.envs import SeededEpisodes, eval_seed
+
+    if agent not in ENV_ID:
+        raise InputError("agent", f"unknown agent {agent!r}; allowed: {', '.join(ENV_ID)}")
+    if episodes < 1:
+        raise InputError("--episodes", f"must be at least 1, got {episodes}")
+    if seed < 0:
+        raise InputError("--seed", f"must be >= 0, got {seed}")
+    if onnx is not None:
+        from piratenav.rl.export import OnnxPolicy
+
+        if policy is not None:
+            raise InputError("--onnx", "runs the exported file; give --policy or --onnx, not both")
+        runner = OnnxPolicy(onnx)
+        if runner.agent is not None and runner.agent != agent:
+            raise InputError("--onnx", f"{onnx} is a {runner.agent} policy, not {agent}")
+        path, config, deterministic = Path(onnx), runner.config, True
+    else:
+        import torch
+
+        torch.set_num_threads(1)
+        path, config = resolve_policy(agent, policy)
+    env_kwargs = dict(config.env) if config is not None else {}
+    env_kwargs.update(env_overrides or {})
+    try:
+        env = SeededEpisodes(gym.make(ENV_ID[agent], **env_kwargs), lambda k: eval_seed(seed, k))
+    except InputError as err:
+        raise InputError(f"env.{err.field}", err.message) from None
+    if onnx is not None:
+        _check_state_shape(path, tuple(runner.inputs["state"].shape[1:]), env)
+        reset, act = runner.reset, runner.act
+    else:
+        from piratenav.rl.export import load_obs_norm
+
+        model = load_model(path, config)
+        _check_state_shape(path, tuple(model.observation_space["state"].shape), env)
+        reset, act = _torch_actor(model, deterministic, load_obs_norm(path))
+    t0 = time.monotonic()
+    rows = run_episodes(env, reset, act, episodes, log)
     env.close()
     result: dict[str, Any] = {"agent": agent, "policy": str(path), **summarise(rows),
                               "breakdown": breakdown(rows), "seed": seed,
                               "episode_seeds": f"2*(({seed}<<32)|k)+1, k=0..{episodes - 1}",
                               "deterministic": deterministic, "env": env_kwargs,
                               "wall_time": round(time.monotonic() - t0, 1)}
+    if onnx is not None:
+        result["runtime"] = "onnxruntime"
     return result
