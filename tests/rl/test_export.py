@@ -193,10 +193,11 @@ def test_bad_input_one_line(args: list[str], tmp_path: Path, shipped: dict[str, 
     subs = {"NOTMODEL": str(tmp_path / "model.zip"), "SHIPPED": str(shipped["onnx"])}
     args = [subs.get(a, a.replace("OUT", str(tmp_path / "out"))) for a in args]
     (tmp_path / "out").mkdir()
-    try:
-        code = main(args)
-    except SystemExit as exc:  # argparse
-        code = int(exc.code or 0)
-    err = capsys.readouterr().err.strip()
-    assert code == 2 and len(err.splitlines()) == 1 and "error" in err, err
+    if args[1] == "walk":  # refused by argparse
+        with pytest.raises(SystemExit, match="^2$"):
+            main(args)
+    else:
+        assert main(args) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("piratenav") and "error: " in lines[0], lines
     assert list((tmp_path / "out").iterdir()) == []

@@ -67,7 +67,7 @@ def normalize_obs(norm: Any | None, obs: dict[str, np.ndarray]) -> dict[str, np.
     return obs if norm is None else norm.normalize_obs(obs)
 
 
-def _policy_graph(model: Any, norm: Any | None) -> Any:
+def _policy_graph(model: Any, norm: Any | None) -> tuple[Any, list[str], bool]:
     """A torch module: env observation (+ LSTM state) -> clipped mean action (+ next state)."""
     import gymnasium as gym
     import torch
@@ -232,8 +232,13 @@ class OnnxPolicy:
             raise InputError(field, f"{self.path}: not an ONNX model ({first})") from None
         meta = self.session.get_modelmeta().custom_metadata_map
         self.agent: str | None = meta.get(META_AGENT)
-        text = meta.get(META_CONFIG, "")
-        self.config: RunConfig | None = RunConfig(**json.loads(text)) if text else None
+        self.config: RunConfig | None = None
+        if meta.get(META_CONFIG):
+            try:
+                self.config = RunConfig(**json.loads(meta[META_CONFIG]))
+            except Exception:  # noqa: BLE001 - a damaged or foreign config entry
+                raise InputError(field, f"{self.path}: its {META_CONFIG} entry is not a run "
+                                        f"config") from None
         self.inputs = {i.name: i for i in self.session.get_inputs()}
         self.keys = [k for k in OBS_KEYS if k in self.inputs]
         if "image" not in self.inputs or "state" not in self.inputs:
