@@ -38,8 +38,9 @@ def _batch(observations: list[dict[str, Any]]) -> dict[str, np.ndarray]:
 
 
 def _fresh_run(folder: Path, agent: str, model_name: str, obs_norm: bool) -> Path:
-    """An untrained ``model_name`` policy saved as a run (``config.json``, ``model.zip``) and,
-    with ``obs_norm``, a ``vecnormalize.pkl`` with made-up state/goal statistics."""
+    """An untrained ``model_name`` policy (its first mean action pushed to 4) saved as a run
+    (``config.json``, ``model.zip``) and, with ``obs_norm``, a ``vecnormalize.pkl`` with made-up state/goal statistics."""
+    import torch
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     from piratenav.rl.policies import policy_spec
@@ -50,6 +51,8 @@ def _fresh_run(folder: Path, agent: str, model_name: str, obs_norm: bool) -> Pat
     name, kwargs = policy_spec(config.policy)
     model = algorithm_class(config)(name, env, policy_kwargs=kwargs, seed=0, n_steps=16,
                                     batch_size=16, device="cpu")
+    with torch.no_grad():  # one mean far outside [-1, 1]: the graph must clip it as SB3 does
+        model.policy.action_net.bias[0] = 4.0
     folder.mkdir(parents=True)
     model.save(folder / "model.zip")
     (folder / "config.json").write_text(config.to_json(), encoding="utf-8")
@@ -104,7 +107,7 @@ def test_goal_policy_with_obs_norm_agrees(tmp_path: Path) -> None:
     env.close()
     (got,) = OnnxPolicy(tmp_path / "et.onnx").run(batch)
     want, _ = model.predict(normalize_obs(norm, batch), deterministic=True)
-    assert np.abs(got - want).max() <= TOL
+    assert np.abs(got - want).max() <= TOL and np.all(got[:, 0] == 1.0)
     unnormalised, _ = model.predict(batch, deterministic=True)
     assert np.abs(got - unnormalised).max() > 1e-3  # the statistics are in the graph
 
