@@ -84,10 +84,9 @@ def load_model(path: Path, config: RunConfig | None) -> Any:
             raise InputError("--policy", f"{path}: not a PPO model ({err})") from None
 
 
-def _check_state_shape(source: Path, expects: tuple[int, ...], env: Any) -> None:
+def _check_state_shape(field: str, source: Path, expects: tuple[int, ...], env: Any) -> None:
     gives = tuple(env.observation_space["state"].shape)
     if tuple(expects) != gives:
-        field = "--onnx" if source.suffix == ".onnx" else "--policy"
         raise InputError(field, f"{source} expects state of shape {tuple(expects)}, the env "
                                 f"gives {gives} (action space?)")
 
@@ -180,13 +179,13 @@ def evaluate(agent: str, policy: str | Path | None = None, episodes: int = 200, 
     except InputError as err:
         raise InputError(f"env.{err.field}", err.message) from None
     if onnx is not None:
-        _check_state_shape(path, tuple(runner.inputs["state"].shape[1:]), env)
+        _check_state_shape("--onnx", path, tuple(runner.inputs["state"].shape[1:]), env)
         reset, act = runner.reset, runner.act
     else:
         from piratenav.rl.export import load_obs_norm
 
         model = load_model(path, config)
-        _check_state_shape(path, tuple(model.observation_space["state"].shape), env)
+        _check_state_shape("--policy", path, tuple(model.observation_space["state"].shape), env)
         reset, act = _torch_actor(model, deterministic, load_obs_norm(path))
     t0 = time.monotonic()
     rows = run_episodes(env, reset, act, episodes, log)
