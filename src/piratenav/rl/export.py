@@ -102,9 +102,9 @@ def _policy_graph(model: Any, norm: Any | None) -> tuple[Any, list[str], bool]:
                 for k in keys:
                     if k in (norm.norm_obs_keys or keys):
                         rms = norm.obs_rms[k]
-                        self.register_buffer(f"mean_{k}", torch.as_tensor(rms.mean, dtype=torch.float32))
                         std = np.sqrt(rms.var + norm.epsilon)
-                        self.register_buffer(f"std_{k}", torch.as_tensor(std, dtype=torch.float32))
+                        self.register_buffer(f"mean_{k}", torch.as_tensor(rms.mean).float())
+                        self.register_buffer(f"std_{k}", torch.as_tensor(std).float())
                         self.norm_keys.append(k)
             self.register_buffer("low", torch.as_tensor(action_space.low, dtype=torch.float32))
             self.register_buffer("high", torch.as_tensor(action_space.high, dtype=torch.float32))
@@ -113,8 +113,8 @@ def _policy_graph(model: Any, norm: Any | None) -> tuple[Any, list[str], bool]:
             obs: dict[str, torch.Tensor] = {}
             for k, x in zip(keys, inputs):
                 if k in self.norm_keys:
-                    x = torch.clamp((x.float() - getattr(self, f"mean_{k}")) / getattr(self, f"std_{k}"),
-                                    -self.clip_obs, self.clip_obs)
+                    x = (x.float() - getattr(self, f"mean_{k}")) / getattr(self, f"std_{k}")
+                    x = torch.clamp(x, -self.clip_obs, self.clip_obs)
                 obs[k] = x.permute(0, 3, 1, 2) if self.transpose[k] else x
             obs = preprocess_obs(obs, space, normalize_images=policy.normalize_images)
             features = policy.pi_features_extractor(obs)
