@@ -39,7 +39,8 @@ def _batch(observations: list[dict[str, Any]]) -> dict[str, np.ndarray]:
 
 def _fresh_run(folder: Path, agent: str, model_name: str, obs_norm: bool) -> Path:
     """An untrained ``model_name`` policy (its first mean action pushed to 4) saved as a run
-    (``config.json``, ``model.zip``) and, with ``obs_norm``, a ``vecnormalize.pkl`` with made-up state/goal statistics."""
+    (``config.json``, ``model.zip``) and, with ``obs_norm``, a ``vecnormalize.pkl`` with
+    made-up state/goal statistics."""
     import torch
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
