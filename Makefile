@@ -3,7 +3,6 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
-export MUJOCO_GL ?= egl
 
 .PHONY: demo test bench clean-venv
 

@@ -13,8 +13,6 @@ machine's (shared), for orientation only.
 from __future__ import annotations
 
 import argparse
-import contextlib
-import io
 import json
 import os
 import platform
@@ -23,22 +21,27 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
-os.environ.setdefault("MUJOCO_GL", "egl")
+from piratenav.apps.demo import DemoOptions, run_demo
+from piratenav.cli.args import network_options
+from piratenav.cli.main import build_parser
 
-from piratenav.cli import main  # noqa: E402
+
+def demo_options(extra: list[str]) -> dict[str, Any]:
+    """The ``demo`` flags in ``extra`` (e.g. ``--first-length 4``) as :class:`DemoOptions`
+    fields, parsed by the CLI's own parser."""
+    args = build_parser().parse_args(["demo", *extra])
+    return {"network": network_options(args), "preset": args.preset, "wide": args.wide,
+            "rotation": args.rotation}
 
 
-def run_demo(seed: int, extra: list[str], out: Path, scripted: bool) -> dict:
-    args = ["demo", "--seed", str(seed), "--out", str(out), "--no-video", *extra]
-    if scripted:
-        args.append("--scripted")
+def run_one(seed: int, network: dict[str, Any], out: Path, scripted: bool) -> dict:
     t0 = time.perf_counter()
-    with contextlib.redirect_stdout(io.StringIO()):
-        code = main(args)
+    result = run_demo(DemoOptions(out=out, seed=seed, video=False, scripted=scripted, **network))
     wall = time.perf_counter() - t0
-    summary = json.loads((out / "summary.json").read_text())
-    summary["exit_code"] = code
+    summary = json.loads(json.dumps(result.detail))  # as summary.json holds it
+    summary["exit_code"] = 0 if result.success else 1
     summary["wall_s"] = round(wall, 1)
     return summary
 
@@ -51,13 +54,13 @@ def main_() -> int:
     ap.add_argument("--no-baseline", action="store_true", help="skip demo --scripted")
     ap.add_argument("--results", type=Path, default=Path("results"))
     a = ap.parse_args()
-    extra = shlex.split(a.network_args)
+    network = demo_options(shlex.split(a.network_args))
     rows = []
     t_all = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         for seed in range(a.seeds):
-            h = run_demo(seed, extra, Path(tmp) / f"h{seed}", scripted=False)
-            s = None if a.no_baseline else run_demo(seed, extra, Path(tmp) / f"s{seed}", True)
+            h = run_one(seed, network, Path(tmp) / f"h{seed}", scripted=False)
+            s = None if a.no_baseline else run_one(seed, network, Path(tmp) / f"s{seed}", True)
             rows.append({"seed": seed, "hierarchy": h, "scripted": s})
             print(f"seed {seed}: hierarchy {h['success']} ({h['reason']}, {h['wall_s']} s), "
                   f"learned {h['learned_distance']:.2f}/{h['distance']:.2f} m, "

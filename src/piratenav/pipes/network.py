@@ -49,7 +49,7 @@ WALL_THICKNESS = 0.005
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class PortModel(_Strict):
@@ -379,9 +379,13 @@ class PipeNetwork:
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> PipeNetwork:
         try:
-            text = Path(path).read_text()
+            text = Path(path).read_text(encoding="utf-8")
         except OSError as err:
             raise InputError("network file", f"cannot read {path}: {err.strerror}") from None
+        except UnicodeDecodeError as err:
+            raise InputError("network file", f"{path} is not a network JSON file (not UTF-8 text: "
+                                             f"byte {err.object[err.start]:#04x} at offset "
+                                             f"{err.start})") from None
         return cls.from_json(text)
 
 

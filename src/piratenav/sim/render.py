@@ -1,7 +1,8 @@
 """Pictures of a running world: a chase camera and the robot's own view, written as MP4 or GIF.
 
-Rendering uses ``mujoco.Renderer``; headless machines need ``MUJOCO_GL=egl`` (software Mesa
-works on the CPU), which :func:`ensure_headless_gl` sets when no display is present.
+Rendering uses ``mujoco.Renderer`` with the OpenGL backend ``MUJOCO_GL`` named when ``mujoco``
+was first imported (the CLI picks EGL or OSMesa on a machine without a display); a backend that
+cannot make a context is one :class:`InputError` naming ``MUJOCO_GL``.
 """
 
 from __future__ import annotations
@@ -9,6 +10,7 @@ from __future__ import annotations
 import os
 import tempfile
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -20,10 +22,23 @@ from piratenav.sim.world import World
 VIDEO_SUFFIXES = (".mp4", ".gif")
 
 
-def ensure_headless_gl() -> None:
-    """Pick EGL for MuJoCo's renderer when there is no display and nothing was chosen."""
-    if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
-        os.environ["MUJOCO_GL"] = "egl"
+def make_renderer(model: mujoco.MjModel, height: int, width: int) -> mujoco.Renderer:
+    """``mujoco.Renderer``, or an :class:`InputError` on ``MUJOCO_GL`` when no OpenGL context
+    can be made (no display for GLFW, no EGL/OSMesa library, no device)."""
+    try:
+        return mujoco.Renderer(model, height=height, width=width)
+    except Exception as err:  # FatalError, ImportError, GLError, ...: all mean the same here
+        backend = os.environ.get("MUJOCO_GL") or "unset (GLFW, needs a display)"
+        reason = str(err).splitlines()[0] if str(err) else type(err).__name__
+        raise InputError("MUJOCO_GL", f"no OpenGL context for rendering with MUJOCO_GL={backend} "
+                                      f"({reason[:120]}); set MUJOCO_GL to egl, osmesa or glfw "
+                                      f"(glfw needs a display)") from None
+
+
+def check_rendering() -> None:
+    """Make (and drop) a tiny context now, so a video run fails before it simulates anything."""
+    model = mujoco.MjModel.from_xml_string("<mujoco><worldbody/></mujoco>")
+    make_renderer(model, height=8, width=8).close()
 
 
 def check_video_path(path: str | os.PathLike[str]) -> Path:
@@ -40,7 +55,6 @@ class FrameRecorder:
 
     def __init__(self, world: World, width: int = 480, height: int = 360,
                  pipe_alpha: float = 0.25, distance: float = 0.9) -> None:
-        ensure_headless_gl()
         self.world = world
         self.width, self.height = width, height
         self.pipe_alpha = pipe_alpha
@@ -63,7 +77,7 @@ class FrameRecorder:
         world.model.vis.headlight.ambient[:] = (0.5, 0.5, 0.5)
         if self.renderer is not None:
             self.renderer.close()
-        self.renderer = mujoco.Renderer(world.model, height=self.height, width=self.width)
+        self.renderer = make_renderer(world.model, height=self.height, width=self.width)
         self._generation = world.generation
 
     def capture(self, robot_view: np.ndarray | None = None) -> np.ndarray:
@@ -90,6 +104,32 @@ class FrameRecorder:
     def close(self) -> None:
         if self.renderer is not None:
             self.renderer.close()
+
+
+class VideoHook:
+    """An ``on_frame`` hook for a run: each call adds a frame of the chase view beside the
+    robot's depth view; the recorder starts with the first call's world."""
+
+    def __init__(self, width: int = 480, height: int = 360) -> None:
+        self.width, self.height = width, height
+        self.recorder: FrameRecorder | None = None
+        self.camera: Any = None
+
+    def __call__(self, world: World) -> None:
+        if self.recorder is None:
+            from piratenav.sim.camera import DepthCamera
+
+            self.recorder = FrameRecorder(world, width=self.width, height=self.height)
+            self.camera = DepthCamera(world.network)
+        self.recorder.capture(self.camera.render_rgb(*world.camera_pose()))
+
+    def save(self, path: str | os.PathLike[str], fps: int) -> Path | None:
+        """Write the video (``None`` when no frame was recorded) and free the renderer."""
+        if self.recorder is None:
+            return None
+        target = self.recorder.save(path, fps=fps)
+        self.recorder.close()
+        return target
 
 
 def write_video(frames: list[np.ndarray], path: str | os.PathLike[str], fps: int = 20) -> Path:

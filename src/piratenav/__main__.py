@@ -1,0 +1,7 @@
+"""``python -m piratenav``: the command line."""
+
+import sys
+
+from piratenav.cli import main
+
+sys.exit(main())

@@ -1,0 +1,130 @@
+"""``piratenav train | eval | plot``: PPO training of a sub-policy, its evaluation, its plots
+(piratenav.rl)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+from piratenav.cli.args import agent_name, assignments, positive_int, seed_int
+from piratenav.errors import InputError
+
+
+def _overrides(args: argparse.Namespace) -> dict[str, Any]:
+    """``--set`` items, then ``--seed``, ``--envs`` and ``--timesteps`` on top."""
+    overrides = assignments(args.set)
+    for key, flag in (("train.seed", "seed"), ("train.n_envs", "envs"),
+                      ("train.timesteps", "timesteps")):
+        if getattr(args, flag, None) is not None:
+            overrides[key] = getattr(args, flag)
+    return overrides
+
+
+def _same_agent(given: str | None, agent: str, source: str) -> None:
+    """An AGENT argument must name the agent ``source`` (a config file, a run) holds."""
+    if given is not None and given != agent:
+        raise InputError("agent", f"{given} differs from the agent of {source} ({agent}); drop it "
+                                  f"or give {agent}")
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    from piratenav.rl.config import load_config, make_config
+    from piratenav.rl.train import CONFIG as RUN_CONFIG
+    from piratenav.rl.train import train
+
+    if args.resume is not None:
+        if args.config is not None:
+            raise InputError("--config", "starts a new run from a config file; --resume continues "
+                                         "a run with its saved config: give one of them")
+        if args.set or args.seed is not None or args.envs is not None:
+            raise InputError("--resume", "continues a run with its saved config; give only "
+                                         "--resume DIR (and optionally --timesteps N)")
+        saved = Path(args.resume) / RUN_CONFIG
+        if args.agent is not None and saved.exists():
+            _same_agent(args.agent, load_config(saved, field="--resume").agent,
+                        f"the run in {args.resume}")
+        result = train(None, args.resume, resume=True, timesteps=args.timesteps,
+                       progress=not args.no_progress)
+    else:
+        base = None
+        if args.config is not None:
+            base = load_config(args.config, field="--config")
+            _same_agent(args.agent, base.agent, f"--config {args.config}")
+        agent = base.agent if base is not None else args.agent
+        if agent is None:
+            raise InputError("agent", "give an agent (clamp-drive, enter-turn, back-turn, rotate), "
+                                      "--config FILE or --resume DIR")
+        config = make_config(agent, _overrides(args), base=base)
+        out = Path(args.out) if args.out else Path("runs") / f"{agent}-seed{config.train.seed}"
+        result = train(config, out, progress=not args.no_progress)
+    print(json.dumps({"run": str(result.run_dir), **result.summary}))
+    return 0
+
+
+def _cmd_eval(args: argparse.Namespace) -> int:
+    from piratenav.rl.evaluate import evaluate
+
+    result = evaluate(args.agent, policy=args.policy, episodes=args.episodes, seed=args.seed,
+                      deterministic=args.deterministic, env_overrides=assignments(args.set, prefix="env.", command="eval"),
+                      log=None if args.json else print)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(f"{result['agent']}: success {100 * result['success_rate']:.1f}% of "
+              f"{result['episodes']} episodes, wrong target {100 * result['wrong_target_rate']:.1f}%, "
+              f"mean reward {result['mean_reward']:.1f}, mean distance {result['mean_distance']:.2f} m")
+    return 0
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from piratenav.rl.plot import plot_run
+
+    paths = plot_run(args.run_dir, out=args.out, window=args.window)
+    print(json.dumps({"run": str(args.run_dir), "plots": [str(p) for p in paths]}))
+    return 0
+
+
+def add_parsers(sub: Any, parser_class: type[argparse.ArgumentParser]) -> None:
+    """``train``, ``eval`` and ``plot`` (piratenav.rl)."""
+    from piratenav.rl.config import AGENTS
+
+    agents = ", ".join(AGENTS)
+    tr = sub.add_parser("train", help="train a sub-policy with PPO (checkpoints, resume, logs)")
+    tr.add_argument("agent", nargs="?", type=agent_name,
+                    help=f"one of {agents} (default with --config: the file's)")
+    tr.add_argument("--config", type=Path, metavar="FILE",
+                    help="start from a saved RunConfig JSON, e.g. tune's best_config.json or a "
+                         "run's config.json; --set, --seed, --envs, --timesteps apply on top")
+    tr.add_argument("--timesteps", type=positive_int, help="total environment steps")
+    tr.add_argument("--seed", type=seed_int, help="training seed (default 0)")
+    tr.add_argument("--envs", type=positive_int, help="parallel environments (default 2)")
+    tr.add_argument("--out", help="run directory (default runs/AGENT-seedN)")
+    tr.add_argument("--set", action="append", metavar="KEY=VALUE",
+                    help="override a config field with a dotted key, e.g. ppo.learning_rate=1e-4, "
+                         "env.action_space=9, policy.model=lstm, hparams=previous (repeatable)")
+    tr.add_argument("--resume", type=Path, metavar="DIR", help="continue the run in DIR from its "
+                                                               "last checkpoint")
+    tr.add_argument("--no-progress", action="store_true", help="no progress bar")
+    tr.set_defaults(func=_cmd_train)
+
+    ev = sub.add_parser("eval", help="evaluate a policy on fresh-seed episodes")
+    ev.add_argument("agent", type=agent_name, help=f"one of {agents}")
+    ev.add_argument("--policy", type=Path, help="model .zip or run directory (default: the "
+                                                "shipped policy)")
+    ev.add_argument("--episodes", type=positive_int, default=200, help="episodes (default 200)")
+    ev.add_argument("--seed", type=seed_int, default=0, help="evaluation seed (default 0)")
+    ev.add_argument("--deterministic", action="store_true",
+                    help="act with the Gaussian's mean (default: sample, as in training)")
+    ev.add_argument("--set", action="append", metavar="env.KEY=VALUE",
+                    help="override an env option of the policy's config (repeatable)")
+    ev.add_argument("--json", action="store_true", help="last line: one JSON object")
+    ev.set_defaults(func=_cmd_eval)
+
+    pl = sub.add_parser("plot", help="PNGs of a training run (figs. 6.4, 6.6, 6.9 style)")
+    pl.add_argument("run_dir", type=Path)
+    pl.add_argument("--out", type=Path, help="folder for the PNGs (default RUN_DIR/plots)")
+    pl.add_argument("--window", type=positive_int, default=100,
+                    help="episodes in the success-rate window (default 100)")
+    pl.set_defaults(func=_cmd_plot)
