@@ -8,7 +8,9 @@ cannot make a context is one :class:`InputError` naming ``MUJOCO_GL``.
 from __future__ import annotations
 
 import os
+import re
 import tempfile
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -26,12 +28,14 @@ def make_renderer(model: mujoco.MjModel, height: int, width: int) -> mujoco.Rend
     """``mujoco.Renderer``, or an :class:`InputError` on ``MUJOCO_GL`` when no OpenGL context
     can be made (no display for GLFW, no EGL/OSMesa library, no device)."""
     try:
-        return mujoco.Renderer(model, height=height, width=width)
+        with warnings.catch_warnings():  # GLFW warns before it fails
+            warnings.simplefilter("ignore")
+            return mujoco.Renderer(model, height=height, width=width)
     except Exception as err:  # FatalError, ImportError, GLError, ...: all mean the same here
         backend = os.environ.get("MUJOCO_GL") or "unset (GLFW, needs a display)"
-        reason = str(err).splitlines()[0] if str(err) else type(err).__name__
+        reason = re.split(r"[.,;](?:\s|$)", str(err).strip())[0] or type(err).__name__
         raise InputError("MUJOCO_GL", f"no OpenGL context for rendering with MUJOCO_GL={backend} "
-                                      f"({reason[:120]}); set MUJOCO_GL to egl, osmesa or glfw "
+                                      f"({reason}); set MUJOCO_GL to egl, osmesa or glfw "
                                       f"(glfw needs a display)") from None
 
 
