@@ -41,7 +41,8 @@ def select_gl_backend() -> str | None:
             raise InputError("MUJOCO_GL", f"unknown OpenGL backend {chosen!r} "
                                           f"(allowed: {', '.join(GL_BACKENDS)})")
         return chosen
-    if sys.platform != "linux" or "mujoco" in sys.modules or os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):
+    display = os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    if sys.platform != "linux" or "mujoco" in sys.modules or display:
         return None
     for backend, libraries in _HEADLESS:
         if _loadable(libraries):

@@ -1,9 +1,11 @@
-"""Argument types and option groups shared by the command groups: one line per bad value."""
+"""Argument types, option groups and the result printer shared by the command groups: one line
+per bad value."""
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import json
 from collections.abc import Callable, Iterator
 from typing import Any
 
@@ -74,10 +76,16 @@ def assignments(items: list[str] | None, flag: str = "--set", prefix: str | None
             raise InputError(flag, err.message) from None
         if prefix is not None:
             if not key.startswith(prefix) or key == prefix:
-                raise InputError(flag, f"{command} takes {prefix}<option>=VALUE only, got {key!r}".lstrip())
+                said = f"{command} takes {prefix}<option>=VALUE only, got {key!r}"
+                raise InputError(flag, said.lstrip())
             key = key[len(prefix):]
         out[key] = value
     return out
+
+
+def print_result(as_json: bool, data: Any, text: str) -> None:
+    """``--json``: ``data`` as one JSON line; else the human ``text``."""
+    print(json.dumps(data) if as_json else text)
 
 
 def add_network_options(p: argparse.ArgumentParser) -> None:

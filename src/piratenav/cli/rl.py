@@ -8,7 +8,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from piratenav.cli.args import agent_name, assignments, positive_int, seed_int
+from piratenav.cli.args import agent_name, assignments, positive_int, print_result, seed_int
 from piratenav.errors import InputError
 
 
@@ -66,15 +66,15 @@ def _cmd_train(args: argparse.Namespace) -> int:
 def _cmd_eval(args: argparse.Namespace) -> int:
     from piratenav.rl.evaluate import evaluate
 
+    env_overrides = assignments(args.set, prefix="env.", command="eval")
     result = evaluate(args.agent, policy=args.policy, episodes=args.episodes, seed=args.seed,
-                      deterministic=args.deterministic, env_overrides=assignments(args.set, prefix="env.", command="eval"),
+                      deterministic=args.deterministic, env_overrides=env_overrides,
                       log=None if args.json else print)
-    if args.json:
-        print(json.dumps(result))
-    else:
-        print(f"{result['agent']}: success {100 * result['success_rate']:.1f}% of "
-              f"{result['episodes']} episodes, wrong target {100 * result['wrong_target_rate']:.1f}%, "
-              f"mean reward {result['mean_reward']:.1f}, mean distance {result['mean_distance']:.2f} m")
+    print_result(args.json, result,
+                 f"{result['agent']}: success {100 * result['success_rate']:.1f}% of "
+                 f"{result['episodes']} episodes, wrong target "
+                 f"{100 * result['wrong_target_rate']:.1f}%, mean reward "
+                 f"{result['mean_reward']:.1f}, mean distance {result['mean_distance']:.2f} m")
     return 0
 
 

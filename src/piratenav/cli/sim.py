@@ -4,12 +4,11 @@ speed figures, and MuJoCo's interactive viewer."""
 from __future__ import annotations
 
 import argparse
-import json
 import os
 from pathlib import Path
 from typing import Any
 
-from piratenav.cli.args import add_network_options, network_from_args
+from piratenav.cli.args import add_network_options, network_from_args, print_result
 from piratenav.errors import InputError
 
 
@@ -38,13 +37,10 @@ def _cmd_scripted(args: argparse.Namespace) -> int:
                           frame_every=args.frame_every)
     if hook is not None:
         hook.save(args.video, fps=max(1, round(100 / args.frame_every / args.speedup)))
-    summary = result.to_dict()
-    if args.json:
-        print(json.dumps(summary))
-    else:
-        print(f"{'success' if result.success else 'failed'}: {result.reason}; "
-              f"{result.sim_time:.1f} s simulated, {result.distance:.2f} m, "
-              f"{len(result.elements_visited)} elements visited")
+    print_result(args.json, result.to_dict(),
+                 f"{'success' if result.success else 'failed'}: {result.reason}; "
+                 f"{result.sim_time:.1f} s simulated, {result.distance:.2f} m, "
+                 f"{len(result.elements_visited)} elements visited")
     return 0 if result.success else 1
 
 
@@ -52,11 +48,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     from piratenav.sim.bench import run_benchmark
 
     figures = run_benchmark(segments=args.segments, seed=args.seed)
-    if args.json:
-        print(json.dumps(figures))
-    else:
-        for key, value in figures.items():
-            print(f"{key:>32}: {value}")
+    print_result(args.json, figures,
+                 "\n".join(f"{key:>32}: {value}" for key, value in figures.items()))
     return 0
 
 
