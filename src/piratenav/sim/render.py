@@ -12,7 +12,7 @@ import re
 import tempfile
 import warnings
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
@@ -20,6 +20,9 @@ import numpy as np
 from piratenav.errors import InputError
 from piratenav.robot import names as N
 from piratenav.sim.world import World
+
+if TYPE_CHECKING:
+    from piratenav.sim.camera import DepthCamera
 
 VIDEO_SUFFIXES = (".mp4", ".gif")
 
@@ -117,10 +120,10 @@ class VideoHook:
     def __init__(self, width: int = 480, height: int = 360) -> None:
         self.width, self.height = width, height
         self.recorder: FrameRecorder | None = None
-        self.camera: Any = None
+        self.camera: DepthCamera | None = None
 
     def __call__(self, world: World) -> None:
-        if self.recorder is None:
+        if self.recorder is None or self.camera is None:
             from piratenav.sim.camera import DepthCamera
 
             self.recorder = FrameRecorder(world, width=self.width, height=self.height)
