@@ -18,7 +18,8 @@ import time
 import gymnasium as gym
 import numpy as np
 
-import piratenav
+import piratenav  # noqa: F401  (registers the envs)
+from piratenav.tasks import TASKS
 
 
 def _timed_reset(env, seed: int | None) -> tuple[float, bool]:
@@ -58,11 +59,11 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--steps", type=int, default=1000)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--id", action="append", dest="ids", choices=list(piratenav.ENV_IDS))
+    parser.add_argument("--id", action="append", dest="ids", choices=[t.env_id for t in TASKS])
     args = parser.parse_args()
     machine = f"{platform.machine()} {platform.processor() or ''}".strip()
     out: dict[str, object] = {"machine": machine, "steps": args.steps, "seed": args.seed}
-    for env_id in args.ids or list(piratenav.ENV_IDS):
+    for env_id in args.ids or [t.env_id for t in TASKS]:
         out[env_id] = bench(env_id, args.steps, args.seed)
     print(json.dumps(out))
 

@@ -57,14 +57,10 @@ from piratenav.envs.enter_turn import (
     turn_goal,
 )
 from piratenav.envs.rotate import RollGoal, RotateConfig, RotateEnv, RotateTask
+from piratenav.tasks import TASKS
 
-#: id -> env class.
-ENVS: dict[str, type[PirateEnv]] = {  # type: ignore[type-arg]
-    "piratenav/ClampDrive-v0": ClampDriveEnv,
-    "piratenav/EnterTurn-v0": EnterTurnEnv,
-    "piratenav/BackTurn-v0": BackTurnEnv,
-    "piratenav/Rotate-v0": RotateEnv,
-}
+#: Gymnasium id -> env class, read from :data:`piratenav.tasks.TASKS`.
+ENVS: dict[str, type[PirateEnv]] = {t.env_id: t.load("env") for t in TASKS}  # type: ignore[type-arg]
 
 __all__ = [
     "ENVS", "BackTurnConfig", "BackTurnEnv", "BackTurnTask", "ClampDriveConfig", "ClampDriveEnv",

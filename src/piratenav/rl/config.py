@@ -35,19 +35,15 @@ from pydantic import (BaseModel, ConfigDict, Field, ValidationError, field_valid
                       model_serializer, model_validator)
 
 from piratenav.errors import InputError
+from piratenav.tasks import AGENTS, agent_task, task
 
-AgentName = Literal["clamp-drive", "enter-turn", "back-turn", "rotate"]
 PolicyModel = Literal["old-cnn", "new-cnn", "lstm"]
 HParams = Literal["previous", "tuned"]
 
-#: Agent -> Gymnasium id.
-ENV_ID: dict[str, str] = {
-    "clamp-drive": "piratenav/ClampDrive-v0",
-    "enter-turn": "piratenav/EnterTurn-v0",
-    "back-turn": "piratenav/BackTurn-v0",
-    "rotate": "piratenav/Rotate-v0",
-}
-AGENTS: tuple[str, ...] = tuple(ENV_ID)
+if typing.TYPE_CHECKING:
+    AgentName = str
+else:  # the agent names of the task table, as a Literal pydantic checks
+    AgentName = Literal[AGENTS]
 
 _PREVIOUS = {"learning_rate": 5e-5, "gamma": 0.99, "gae_lambda": 0.95, "clip_range": 0.2,
              "ent_coef": 0.01}
@@ -63,12 +59,6 @@ TABLE_6_1: dict[str, dict[str, dict[str, float]]] = {
         "rotate": dict(_PREVIOUS),
     },
 }
-
-#: The policy model each agent trains with by default (§4.3.5: the new CNN for the turn agent;
-#: the old one elsewhere, as in the previous work).
-DEFAULT_MODEL: dict[str, str] = {"clamp-drive": "old-cnn", "enter-turn": "new-cnn",
-                                 "back-turn": "old-cnn", "rotate": "old-cnn"}
-
 
 class _Frozen(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
@@ -356,7 +346,7 @@ class RunConfig(_Frozen):
 
     @property
     def env_id(self) -> str:
-        return ENV_ID[self.agent]
+        return task(self.agent).env_id
 
     def flat(self) -> dict[str, Any]:
         """The config as flat dotted keys (the ``--set`` spelling; the search space as
@@ -451,8 +441,7 @@ def make_config(agent: str, overrides: dict[str, Any] | None = None,
     over it. ``env.*`` keys are checked against the env's own config. Errors are
     :class:`InputError` naming the dotted key.
     """
-    if agent not in ENV_ID:
-        raise InputError("agent", f"unknown agent {agent!r}; allowed: {', '.join(AGENTS)}")
+    row = agent_task(agent)
     overrides = dict(overrides or {})
     if base is None:
         hparams = overrides.pop("hparams", "tuned")
@@ -461,7 +450,7 @@ def make_config(agent: str, overrides: dict[str, Any] | None = None,
         data: dict[str, Any] = {
             "agent": agent, "hparams": hparams, "env": {},
             "ppo": dict(TABLE_6_1[hparams][agent]),
-            "policy": {"model": DEFAULT_MODEL[agent]}, "train": {}, "tune": {}}
+            "policy": {"model": row.default_model}, "train": {}, "tune": {}}
     else:
         data = base.model_dump(mode="json")
         if "hparams" in overrides:
@@ -506,11 +495,10 @@ def check_config(config: RunConfig) -> None:
 
 def check_env_options(config: RunConfig) -> None:
     """Validate ``config.env`` against the env's own config; errors name ``env.<key>``."""
-    from piratenav.envs import ENVS
     from piratenav.envs.config import parse_config
 
     try:
-        parse_config(ENVS[config.env_id].config_type, dict(config.env))
+        parse_config(task(config.agent).load("config"), dict(config.env))
     except InputError as err:
         raise InputError(f"env.{err.field}", err.message) from None
 

@@ -21,8 +21,9 @@ from typing import Any, Callable
 import numpy as np
 
 from piratenav.errors import InputError
-from piratenav.rl.config import ENV_ID, RunConfig
+from piratenav.rl.config import RunConfig
 from piratenav.rl.metrics import breakdown, episode_row, summarise
+from piratenav.tasks import agent_task
 
 
 def _config_near(path: Path) -> RunConfig | None:
@@ -90,8 +91,7 @@ def evaluate(agent: str, policy: str | Path | None = None, episodes: int = 200, 
 
     from piratenav.rl.envs import SeededEpisodes, eval_seed
 
-    if agent not in ENV_ID:
-        raise InputError("agent", f"unknown agent {agent!r}; allowed: {', '.join(ENV_ID)}")
+    env_id = agent_task(agent).env_id
     if episodes < 1:
         raise InputError("--episodes", f"must be at least 1, got {episodes}")
     if seed < 0:
@@ -101,7 +101,7 @@ def evaluate(agent: str, policy: str | Path | None = None, episodes: int = 200, 
     env_kwargs = dict(config.env) if config is not None else {}
     env_kwargs.update(env_overrides or {})
     try:
-        env = SeededEpisodes(gym.make(ENV_ID[agent], **env_kwargs), lambda k: eval_seed(seed, k))
+        env = SeededEpisodes(gym.make(env_id, **env_kwargs), lambda k: eval_seed(seed, k))
     except InputError as err:
         raise InputError(f"env.{err.field}", err.message) from None
     model = load_model(path, config)
