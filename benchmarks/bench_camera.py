@@ -7,7 +7,7 @@ along or against the pipe, random roll). Prints one JSON object:
   camera_ms            mean time of DepthCamera.render over the poses (64×64)
   camera_ms_median / camera_ms_p95, and per pose kind (element holding the camera)
   multiray_ms          mean time of mj_multiRay for the same rays against the MuJoCo boxes of
-                       piratenav.pipes.geometry.network_piece_arrays (same network)
+                       piratenav.pipes.collision.network_piece_arrays (same network)
   median_abs_diff_mm   median |camera − multiRay| over rays both hit within far
   hit_agreement        fraction of rays on which both agree whether something is hit
 
@@ -73,7 +73,7 @@ def poses(net: PipeNetwork, n: int, rng: np.random.Generator) -> list[tuple[np.n
 def mujoco_model(net: PipeNetwork):  # noqa: ANN201 - mujoco types
     import mujoco
 
-    from piratenav.pipes.geometry import network_piece_arrays
+    from piratenav.pipes.collision import network_piece_arrays
 
     pos, quat, half, _ = network_piece_arrays(net)
     spec = mujoco.MjSpec()

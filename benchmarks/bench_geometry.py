@@ -19,13 +19,13 @@ from typing import Any, Callable
 import numpy as np
 
 from piratenav.pipes.elements import Element, make_corner, make_reducer, make_straight, make_tee
-from piratenav.pipes.geometry import (
+from piratenav.pipes.collision import (
     GeometryConfig,
     clear_piece_cache,
     network_collision_pieces,
-    network_mesh,
     network_piece_arrays,
 )
+from piratenav.pipes.mesh import network_mesh
 from piratenav.pipes.network import PipeNetwork, validate_network
 
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from piratenav.pipes.config import NetworkConfig
 from piratenav.pipes.generate import generate
-from piratenav.pipes.geometry import GeometryConfig, clear_piece_cache, network_piece_arrays
+from piratenav.pipes.collision import GeometryConfig, clear_piece_cache, network_piece_arrays
 
 
 def _median_ms(fn, repeats: int) -> float:

@@ -19,7 +19,7 @@ import mujoco
 
 import piratenav  # noqa: F401  (registers the environments)
 from piratenav.envs.baseline import success_rate
-from piratenav.pipes.network import atomic_write_text
+from piratenav.io import atomic_write_text
 
 ROOT = Path(__file__).resolve().parents[1]
 IDS = ("piratenav/ClampDrive-v0", "piratenav/EnterTurn-v0", "piratenav/BackTurn-v0",

@@ -20,7 +20,7 @@ import time
 from collections import Counter
 from pathlib import Path
 
-from piratenav.pipes.network import atomic_write_text
+from piratenav.io import atomic_write_text
 from piratenav.pipes.presets import preset
 from piratenav.robot.scripted import run_scripted
 

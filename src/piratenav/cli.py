@@ -122,7 +122,7 @@ def _write_pictures(net: Any, png: Path | None, stl: Path | None, graph_png: Pat
 
         plot_graph(net, graph_png, waypoints=waypoints)
     if stl is not None:
-        from piratenav.pipes.geometry import export_stl
+        from piratenav.pipes.mesh import export_stl
 
         export_stl(net, stl)
 

@@ -1,5 +1,5 @@
 """The analytic depth camera (piratenav.sim.camera): exact values, a brute-force ray marcher,
-MuJoCo's mj_multiRay against the box wall of piratenav.pipes.geometry, colour coding."""
+MuJoCo's mj_multiRay against the box wall of piratenav.pipes.collision, colour coding."""
 
 from __future__ import annotations
 
@@ -186,9 +186,9 @@ def reference_depth(net: PipeNetwork, o: np.ndarray, dirs: np.ndarray, far: floa
 
 def mujoco_wall(net: PipeNetwork):  # noqa: ANN201 - mujoco types
     """An MjModel/MjData of the network's inner wall: the boxes of
-    ``piratenav.pipes.geometry.network_piece_arrays`` (24 a ring, inner faces on the wall)."""
+    ``piratenav.pipes.collision.network_piece_arrays`` (24 a ring, inner faces on the wall)."""
     mujoco = pytest.importorskip("mujoco")
-    from piratenav.pipes.geometry import network_piece_arrays
+    from piratenav.pipes.collision import network_piece_arrays
 
     pos, quat, half, _ = network_piece_arrays(net)
     spec = mujoco.MjSpec()

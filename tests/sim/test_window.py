@@ -7,7 +7,7 @@ import pytest
 
 from piratenav.errors import InputError
 from piratenav.pipes.presets import preset
-from piratenav.pipes.geometry import GeometryConfig
+from piratenav.pipes.collision import GeometryConfig
 from piratenav.sim.world import (WindowConfig, build_world, health_check, network_piece_arrays,
                                 window_elements, window_pieces)
 

@@ -60,6 +60,18 @@ def reference_perpendicular(axis: np.ndarray) -> np.ndarray:
     return ref / np.linalg.norm(ref)
 
 
+def unit(v: np.ndarray) -> np.ndarray:
+    """``v`` scaled to length 1 (along the last axis)."""
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def perpendicular_frame(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit a, b with (a, b, t) right-handed (a × b = t) for a unit axis ``t``, a being
+    :func:`reference_perpendicular`."""
+    a = reference_perpendicular(t)
+    return a, np.cross(t, a)
+
+
 @dataclass(frozen=True)
 class Port:
     """One opening of an element: centre of the opening, outward unit axis, inner diameter."""

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import io
 import os
-import secrets
 from pathlib import Path
 from typing import Iterable
 
@@ -20,6 +19,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from mpl_toolkits.mplot3d.art3d import Line3DCollection  # also registers the "3d" projection
 
+from piratenav.io import atomic_write_bytes
 from piratenav.pipes.network import PipeNetwork
 
 KIND_COLOURS = {
@@ -39,24 +39,6 @@ _DPI = 120
 # ---- helpers -----------------------------------------------------------------------------
 
 
-def _atomic_write(target: Path, data: bytes) -> Path:
-    """Write through a temporary file in the same folder and an atomic rename. The temporary
-    file is created with mode 0o666 minus the umask, so the result has ordinary permissions."""
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = target.parent / f".{target.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp"
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, target)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return target
-
-
 def _save(fig: Figure, path: str | os.PathLike[str]) -> Path:
     """Render ``fig`` and write it atomically (format from the suffix, PNG by default)."""
     target = Path(path)
@@ -66,7 +48,7 @@ def _save(fig: Figure, path: str | os.PathLike[str]) -> Path:
         fig.savefig(buf, format=fmt, dpi=_DPI, bbox_inches="tight")
     finally:
         fig.clear()
-    return _atomic_write(target, buf.getvalue())
+    return atomic_write_bytes(target, buf.getvalue())
 
 
 def _new_figure(size: tuple[float, float]) -> Figure:

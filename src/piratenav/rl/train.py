@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from piratenav.errors import InputError
+from piratenav.io import atomic_write_text
 from piratenav.rl.config import RunConfig, load_config
 from piratenav.rl.metrics import COLUMNS, episode_row, format_row, read_episodes, summarise
 
@@ -39,16 +40,6 @@ CONFIG = "config.json"
 EPISODES = "episodes.csv"
 CHECKPOINTS = "checkpoints"
 LATEST = "latest.json"
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and ``os.replace``."""
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    with open(tmp, "w", encoding="utf-8") as fh:
-        fh.write(text)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
 
 
 def machine() -> str:

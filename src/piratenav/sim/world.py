@@ -1,6 +1,6 @@
 """A pipe network and the PIRATE in one MuJoCo model (thesis §2.9's simulator, rebuilt here).
 
-:func:`build_world` composes :mod:`piratenav.pipes.geometry` (the inner wall as thin boxes) and
+:func:`build_world` composes :mod:`piratenav.pipes.collision` (the inner wall as thin boxes) and
 :mod:`piratenav.robot.model` in one ``MjSpec`` and compiles it. The model is rebuilt per episode
 when the network changes (a 10-element network takes ~15–25 ms on one core).
 
@@ -21,7 +21,7 @@ import numpy as np
 
 from piratenav.errors import InputError
 from piratenav.pipes.elements import reference_perpendicular
-from piratenav.pipes.geometry import GeometryConfig, network_piece_arrays
+from piratenav.pipes.collision import GeometryConfig, network_piece_arrays
 from piratenav.pipes.network import PipeNetwork
 from piratenav.robot import names as N
 from piratenav.robot.model import (

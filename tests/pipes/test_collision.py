@@ -1,16 +1,21 @@
-"""Collision boxes and meshes of the pipe elements (thesis §5.1.1)."""
+"""Collision boxes of the pipe elements (thesis §5.1.1)."""
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 import pytest
-import trimesh
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 
 from piratenav.errors import InputError
+from piratenav.pipes.collision import (
+    BoxPiece,
+    GeometryConfig,
+    collision_pieces,
+    element_piece_arrays,
+    network_collision_pieces,
+    network_piece_arrays,
+)
 from piratenav.pipes.elements import (
     Element,
     make_corner,
@@ -18,43 +23,19 @@ from piratenav.pipes.elements import (
     make_straight,
     make_tee,
 )
-from piratenav.pipes.geometry import (
-    BoxPiece,
-    GeometryConfig,
-    collision_pieces,
-    element_mesh,
-    element_piece_arrays,
-    export_stl,
-    network_collision_pieces,
-    network_mesh,
-    network_piece_arrays,
+from piratenav.pipes.network import WALL_THICKNESS
+from tests.pipes.geometry_helpers import (
+    AXES,
+    FAST,
+    diameters,
+    frames,
+    small_network,
+    tee_element,
 )
-from piratenav.pipes.network import WALL_THICKNESS, PipeNetwork, validate_network
 
 W = WALL_THICKNESS
 CFG = GeometryConfig()
 UNMERGED = GeometryConfig(merge_tee_slices=False)
-AXES = [np.array(v, dtype=float) for v in
-        [(1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1)]]
-#: More examples for a stress run: GEOMETRY_EXAMPLES=200 pytest tests/pipes/test_geometry.py
-EXAMPLES = int(os.environ.get("GEOMETRY_EXAMPLES", "12"))
-FAST = settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-
-
-# ---- strategies --------------------------------------------------------------------------
-
-
-@st.composite
-def frames(draw: st.DrawFn) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(start, travel, a perpendicular axis), axis-aligned like generated networks."""
-    travel = AXES[draw(st.integers(0, 5))]
-    perp = [a for a in AXES if abs(float(a @ travel)) < 0.5]
-    other = perp[draw(st.integers(0, 3))]
-    start = np.array(draw(st.tuples(*[st.floats(-1.0, 1.0)] * 3)))
-    return start, travel, other
-
-
-diameters = st.floats(0.07, 0.12)
 
 
 # ---- box helpers (written independently of the module under test) -----------------------
@@ -345,12 +326,6 @@ def test_mitred_corner_boxes(frame, d, leg_factor) -> None:
 # ---- tees --------------------------------------------------------------------------------
 
 
-def tee_element(frame, d: float, arm_factor: float, transversal: bool) -> Element:
-    start, travel, other = frame
-    return make_tee(0, start, travel, other, arm_factor * d, d,
-                    "transversal" if transversal else "longitudinal")
-
-
 @FAST
 @given(frames(), diameters, st.floats(0.6, 2.0), st.booleans())
 def test_tee_boxes(frame, d, arm_factor, transversal) -> None:
@@ -445,106 +420,7 @@ def test_tee_drop_rule_leaves_run_wall_opposite_branch() -> None:
     assert_bore_clear(wall(r + 0.002, up=True), b, "opening")
 
 
-# ---- meshes ------------------------------------------------------------------------------
-
-
-def contains(m: trimesh.Trimesh, points: np.ndarray) -> np.ndarray:
-    """Inside the closed mesh, by the winding number (no rtree needed)."""
-    tri = m.triangles[None, :, :, :] - points[:, None, None, :]
-    a, b, c = tri[:, :, 0], tri[:, :, 1], tri[:, :, 2]
-    la, lb, lc = (np.linalg.norm(x, axis=-1) for x in (a, b, c))
-    num = np.einsum("pti,pti->pt", a, np.cross(b, c))
-    den = (la * lb * lc + np.einsum("pti,pti->pt", a, b) * lc
-           + np.einsum("pti,pti->pt", a, c) * lb + np.einsum("pti,pti->pt", b, c) * la)
-    return np.abs((2 * np.arctan2(num, den)).sum(axis=1) / (4 * np.pi)) > 0.5
-
-
-def shell(r: float) -> float:
-    return np.pi * ((r + W) ** 2 - r**2)
-
-
-@FAST
-@given(frames(), diameters, st.floats(0.05, 0.4))
-def test_straight_mesh(frame, d, length) -> None:
-    start, travel, _ = frame
-    m = element_mesh(make_straight(0, start, travel, length, d))
-    assert m.is_watertight and m.is_winding_consistent
-    assert m.volume == pytest.approx(shell(d / 2) * length, rel=0.05)
-    assert m.volume < shell(d / 2) * length  # a polygon inscribed in the circle
-    assert np.allclose(m.bounds, np.sort(np.stack([start, start + length * travel]), axis=0)
-                       + np.array([[-1], [1]]) * (d / 2 + W) * (1 - np.abs(travel)), atol=1e-9)
-
-
-@FAST
-@given(frames(), diameters, st.booleans(), st.floats(0.55, 2.5))
-def test_other_meshes(frame, d, sharp, factor) -> None:
-    start, travel, other = frame
-    r = d / 2
-    red = element_mesh(make_reducer(0, start, travel, 0.2, d, 1.2 * d))
-    r1 = 1.2 * r
-    frustum = lambda a, c: np.pi * 0.2 / 3 * (a * a + a * c + c * c)  # noqa: E731
-    assert red.is_watertight
-    assert red.volume == pytest.approx(frustum(r + W, r1 + W) - frustum(r, r1), rel=0.05)
-    big_r = factor * d
-    corner = element_mesh(make_corner(0, start, travel, other, big_r, d, sharp=sharp))
-    assert corner.is_watertight and corner.is_winding_consistent
-    expected = shell(r) * (2 * big_r if sharp else big_r * np.pi / 2)  # Pappus for the torus
-    assert corner.volume == pytest.approx(expected, rel=0.05)
-
-
-@settings(max_examples=4, deadline=None)
-@given(frames(), diameters, st.booleans())
-def test_tee_mesh(frame, d, transversal) -> None:
-    e = tee_element(frame, d, 1.5, transversal)
-    m = element_mesh(e)
-    r = d / 2
-    p0, p1, p2 = (p.pos for p in e.ports)
-    centre = (p0 + p1) / 2
-    arm = 1.5 * d
-    assert m.is_watertight and m.volume > 0
-    # run shell + the branch shell outside the run, less the hole the branch cuts in the run
-    expected = shell(r) * (2 * arm + arm - r)
-    assert m.volume == pytest.approx(expected, rel=0.10)
-    t_br = e.ports[2].dir
-    t_run = (p1 - p0) / (2 * arm)
-    # the branch bore opens into the run: its axis is hollow from the run's far wall to port 2
-    axis_pts = centre + np.linspace(-r + 1e-3, arm - 1e-3, 50)[:, None] * t_br
-    assert not contains(m, axis_pts).any()
-    # ... but the walls are solid, the run's wall opposite the branch included
-    side = np.cross(t_run, t_br)
-    mid = r + W / 2
-    wall_pts = np.array([centre - mid * t_br, centre + 0.5 * arm * t_br + mid * side,
-                         centre + 0.8 * arm * t_run + mid * t_br])
-    assert contains(m, wall_pts).all()
-
-
 # ---- networks ----------------------------------------------------------------------------
-
-
-def small_network() -> PipeNetwork:
-    """straight -> smooth corner -> straight -> tee (longitudinal) -> straights, mitred corner."""
-    X, Y, Z = AXES[0], AXES[2], AXES[4]
-    d = 0.1
-    els: list[Element] = []
-    conns = []
-
-    def add(e: Element, attach: tuple[int, int] | None) -> None:
-        els.append(e)
-        if attach is not None:
-            conns.append((attach, (e.index, e.entry_port)))
-
-    add(make_straight(0, np.zeros(3), X, 0.3, d), None)
-    add(make_corner(1, els[0].ports[1].pos, X, Z, 0.15, d, sharp=False), (0, 1))
-    add(make_straight(2, els[1].ports[1].pos, Z, 0.3, d), (1, 1))
-    add(make_tee(3, els[2].ports[1].pos, Z, Y, 0.15, d, "longitudinal"), (2, 1))
-    add(make_straight(4, els[3].ports[1].pos, Z, 0.2, d), (3, 1))
-    add(make_straight(5, els[3].ports[2].pos, Y, 0.2, d), (3, 2))
-    add(make_corner(6, els[5].ports[1].pos, Y, -X, 0.15, d, sharp=True), (5, 1))
-    add(make_reducer(7, els[6].ports[1].pos, -X, 0.1, d, 1.2 * d), (6, 1))
-    net = PipeNetwork(nominal_diameter=d, elements=tuple(els), connections=tuple(conns),
-                      start=(0, 0))
-    validate_network(net)
-    return net
 
 
 def test_network_pieces() -> None:
@@ -562,15 +438,3 @@ def test_network_pieces() -> None:
     assert [p.element for p in pieces] == ids.tolist()
     coarse = network_piece_arrays(net, GeometryConfig(boxes_per_ring=12, slice_length=0.06))
     assert len(coarse[0]) < len(ids) / 2
-
-
-def test_network_mesh_and_stl(tmp_path) -> None:
-    net = small_network()
-    m = network_mesh(net, segments=16)
-    assert len(m.faces) == sum(len(element_mesh(e, 16).faces) for e in net.elements)
-    out = export_stl(net, tmp_path / "sub" / "net.stl", segments=16)
-    assert out == tmp_path / "sub" / "net.stl"
-    assert os.listdir(tmp_path / "sub") == ["net.stl"]  # no temporary file left behind
-    back = trimesh.load(out, file_type="stl")
-    assert len(back.faces) == len(m.faces)
-    assert np.allclose(back.bounds, m.bounds, atol=1e-5)
