@@ -14,10 +14,11 @@ import math
 import typing
 from typing import Any, Literal, TypeVar
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, Field, ValidationError, field_validator
 
 from piratenav.errors import InputError
 from piratenav.sim.world import TIMESTEP
+from piratenav.validation import FrozenModel, Problem, input_error
 
 StartOrientation = Literal["random", "horizontal", "up", "down"]
 DriveActionSpace = Literal["9", "9-backward", "10", "12"]
@@ -26,11 +27,7 @@ ClampJoint = Literal["bend_1", "bend_4"]
 C = TypeVar("C", bound="EnvConfig")
 
 
-class _Frozen(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-class RandomizationConfig(_Frozen):
+class RandomizationConfig(FrozenModel):
     """Ranges of the domain randomisation, drawn once per episode when ``randomize`` is on.
 
     Relative ranges are half-widths: a factor is drawn uniformly from ``[1 − r, 1 + r]``.
@@ -50,7 +47,7 @@ class RandomizationConfig(_Frozen):
     diameter: float = Field(default=0.03, ge=0.0, le=0.04)
 
 
-class RewardWeights(_Frozen):
+class RewardWeights(FrozenModel):
     """Weights of the reward terms (§4.2 eq. 4.1, §4.3.1 eq. 4.2)."""
 
     #: Eq. 4.2: ``progress · (D_{t−1} − D_t)`` with D in metres.
@@ -65,7 +62,7 @@ class RewardWeights(_Frozen):
     angle: float = Field(default=4.0, ge=0.0)
 
 
-class EnvConfig(_Frozen):
+class EnvConfig(FrozenModel):
     """What every sub-policy environment shares (§5.3, §4.3.1)."""
 
     #: Control period (s); the physics (dt :data:`~piratenav.sim.world.TIMESTEP`) steps
@@ -180,20 +177,17 @@ def _describe(model: type[BaseModel], loc: tuple[Any, ...]) -> str:
 
 def parse_config(config_type: type[C], kwargs: dict[str, Any]) -> C:
     """Build ``config_type`` from ``gym.make`` keyword arguments; errors as :class:`InputError`."""
+
+    def unknown(p: Problem) -> str:
+        model = _model_at(config_type, [str(part) for part in p.loc[:-1]])
+        return (f"unknown option for {model.__name__}; allowed: "
+                f"{', '.join(sorted(model.model_fields))}")
+
+    def detail(p: Problem) -> str:
+        allowed = _describe(config_type, p.loc)
+        return p.message + (f" (allowed: {allowed})" if allowed else "") + f"; got {p.input!r}"
+
     try:
         return config_type(**_nest(kwargs))
     except ValidationError as err:
-        first = err.errors()[0]
-        loc = tuple(first["loc"])
-        name = ".".join(str(p) for p in loc)
-        msg = first["msg"].removeprefix("Value error, ")
-        if first["type"] == "extra_forbidden":
-            model = _model_at(config_type, [str(p) for p in loc[:-1]])
-            raise InputError(name, f"unknown option for {model.__name__}; allowed: "
-                                   f"{', '.join(sorted(model.model_fields))}") from None
-        if not name:  # a check across fields names its field in the message: "field: why"
-            name, _, msg = msg.partition(": ") if ": " in msg else ("config", "", msg)
-            raise InputError(name, msg) from None
-        allowed = _describe(config_type, loc)
-        raise InputError(name, f"{msg}" + (f" (allowed: {allowed})" if allowed else "")
-                         + f"; got {first.get('input')!r}") from None
+        raise input_error(err, unknown=unknown, detail=detail) from None

@@ -4,14 +4,14 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import Field, ValidationError, model_validator
 
-from piratenav.errors import InputError
+from piratenav.validation import FrozenModel, input_error
 
 StartOrientation = Literal["horizontal", "up", "down", "random"]
 
 
-class NetworkConfig(BaseModel):
+class NetworkConfig(FrozenModel):
     """Everything :func:`piratenav.pipes.generate.generate` needs besides the random generator.
 
     Lengths of segments are counted in straight elements (§5.1.1). ``closed`` builds the looping
@@ -20,8 +20,6 @@ class NetworkConfig(BaseModel):
     +Z: 0 = +X, 1 = up, 2 = −X, 3 = down), each further one adds a tee rotated by that many
     quarter turns.
     """
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
     start: StartOrientation = "horizontal"
     first_length: int = Field(default=4, ge=1, le=100)
@@ -80,16 +78,4 @@ class NetworkConfig(BaseModel):
         try:
             return cls(**{k: v for k, v in options.items() if v is not None})
         except ValidationError as err:
-            raise config_error(err) from None
-
-
-def config_error(err: ValidationError) -> InputError:
-    """First pydantic error as ``InputError(field, message)``."""
-    first = err.errors()[0]
-    field = ".".join(str(p) for p in first["loc"])
-    msg = first["msg"].removeprefix("Value error, ")
-    if not field:
-        field, _, msg = msg.partition(": ") if ": " in msg else ("config", "", msg)
-    if first["type"] == "extra_forbidden":
-        msg = "unknown option"
-    return InputError(field, msg)
+            raise input_error(err, unknown=lambda _: "unknown option") from None

@@ -17,7 +17,7 @@ from typing import Annotated, Any, Iterable, Literal
 
 import networkx as nx
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError
+from pydantic import Field, Strict, ValidationError
 from scipy.spatial import cKDTree
 
 from piratenav.errors import InputError
@@ -30,6 +30,7 @@ from piratenav.pipes.elements import (
     TeeOrientation,
     vec,
 )
+from piratenav.validation import FrozenModel, input_error
 
 FORMAT_NAME = "piratenav.network"
 FORMAT_VERSION = 1
@@ -48,17 +49,13 @@ WALL_THICKNESS = 0.005
 # ---- the file format, as pydantic models -------------------------------------------------
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-class PortModel(_Strict):
+class PortModel(FrozenModel):
     position: tuple[float, float, float]
     direction: tuple[float, float, float]
     diameter: float = Field(gt=0.0)
 
 
-class ElementModel(_Strict):
+class ElementModel(FrozenModel):
     index: int = Field(ge=0)
     kind: Literal["straight", "corner", "reducer", "tee"]
     ports: list[PortModel]
@@ -69,7 +66,7 @@ class ElementModel(_Strict):
     entry_port: int = Field(default=0, ge=0, le=2)
 
 
-class NetworkModel(_Strict):
+class NetworkModel(FrozenModel):
     format: Literal["piratenav.network"]
     version: Annotated[int, Strict()] = Field(ge=1, le=1)
     nominal_diameter: float = Field(gt=0.0)
@@ -77,14 +74,6 @@ class NetworkModel(_Strict):
     connections: list[tuple[tuple[int, int], tuple[int, int]]]
     start: tuple[int, int]
     meta: dict[str, Any] = Field(default_factory=dict)
-
-
-def _pydantic_error(err: ValidationError) -> InputError:
-    first = err.errors()[0]
-    loc = ""
-    for part in first["loc"]:
-        loc += f"[{part}]" if isinstance(part, int) else (f".{part}" if loc else str(part))
-    return InputError(loc or "network", first["msg"])
 
 
 # ---- the network -------------------------------------------------------------------------
@@ -347,7 +336,7 @@ class PipeNetwork:
         try:
             model = NetworkModel.model_validate(data)
         except ValidationError as err:
-            raise _pydantic_error(err) from None
+            raise input_error(err, "network", brackets=True) from None
         elements = []
         for i, em in enumerate(model.elements):
             if em.index != i:

@@ -31,11 +31,11 @@ import typing
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import (BaseModel, ConfigDict, Field, ValidationError, field_validator,
-                      model_serializer, model_validator)
+from pydantic import Field, ValidationError, field_validator, model_serializer, model_validator
 
 from piratenav.errors import InputError
 from piratenav.tasks import AGENTS, agent_task, task
+from piratenav.validation import FrozenModel, first_problem
 
 PolicyModel = Literal["old-cnn", "new-cnn", "lstm"]
 HParams = Literal["previous", "tuned"]
@@ -60,11 +60,7 @@ TABLE_6_1: dict[str, dict[str, dict[str, float]]] = {
     },
 }
 
-class _Frozen(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-class PPOConfig(_Frozen):
+class PPOConfig(FrozenModel):
     """SB3 PPO / RecurrentPPO hyperparameters (ranges: Table 5.1 where it gives one)."""
 
     learning_rate: float = Field(default=5e-5, gt=0.0, le=1e-2)
@@ -84,7 +80,7 @@ class PPOConfig(_Frozen):
     log_std_init: float = Field(default=0.0, ge=-5.0, le=2.0)
 
 
-class PolicyConfig(_Frozen):
+class PolicyConfig(FrozenModel):
     """The policy model (§4.3.5, fig. 4.3); see :mod:`piratenav.rl.policies`."""
 
     model: PolicyModel = "old-cnn"
@@ -94,7 +90,7 @@ class PolicyConfig(_Frozen):
     lstm_hidden_size: int = Field(default=128, ge=8, le=1024)
 
 
-class TrainConfig(_Frozen):
+class TrainConfig(FrozenModel):
     """Run mechanics."""
 
     timesteps: int = Field(default=1_000_000, ge=1, le=10**10)
@@ -149,7 +145,7 @@ class SpaceError(ValueError):
         super().__init__(f"{key}: {message}")
 
 
-class SearchParam(_Frozen):
+class SearchParam(FrozenModel):
     """One searched field: ``choices`` (sampled uniformly, perturbed one step along the list) or
     ``low`` < ``high`` (uniform, perturbed ×0.8 / ×1.2 and clipped back into the range).
 
@@ -241,12 +237,10 @@ def parse_search_param(key: str, spec: Any) -> SearchParam:
     try:
         return SearchParam(**fields)
     except ValidationError as err:
-        first = err.errors()[0]
-        if first["type"] == "extra_forbidden":
-            raise SpaceError(key, f"unknown entry {first['loc'][0]!r}; {expected}") from None
-        msg = str(first["msg"]).removeprefix("Value error, ")
-        where = ".".join(str(p) for p in first["loc"])
-        raise SpaceError(key, f"{where}: {msg}" if where else msg) from None
+        p = first_problem(err, root="")
+        if p.kind == "extra_forbidden":
+            raise SpaceError(key, f"unknown entry {p.loc[0]!r}; {expected}") from None
+        raise SpaceError(key, f"{p.field}: {p.message}" if p.field else p.message) from None
 
 
 def _allowed(name: str) -> tuple[Any, str]:
@@ -302,7 +296,7 @@ def check_search_param(key: str, param: SearchParam) -> None:
             raise SpaceError(key, f"{label} is outside what {key} accepts: {text}{note}")
 
 
-class TuneConfig(_Frozen):
+class TuneConfig(FrozenModel):
     """Population based training (``piratenav tune``, :mod:`piratenav.rl.tune`, §5.4): the
     population, the perturbation interval (in PPO iterations) and the search space, a mapping
     from a flat dotted ``ppo.*`` key to a :class:`SearchParam` (default: Table 5.1).
@@ -332,7 +326,7 @@ class TuneConfig(_Frozen):
         return value
 
 
-class RunConfig(_Frozen):
+class RunConfig(FrozenModel):
     """Everything one training run needs; saved with the run as ``config.json``."""
 
     agent: AgentName
@@ -397,16 +391,13 @@ _GROUPS = {"ppo": PPOConfig, "policy": PolicyConfig, "train": TrainConfig}
 _TUNE_SCALARS = ("population", "perturbation_interval")
 
 
-def _validation_error(err: ValidationError) -> tuple[str, str, bool]:
-    """(dotted field, message, whether the offending input is worth quoting) of the first
-    error; a search-space entry's error names its key (``tune.space.ppo.gamma``)."""
-    first = err.errors()[0]
-    loc = ".".join(str(p) for p in first["loc"])
-    msg = str(first["msg"])
-    cause = (first.get("ctx") or {}).get("error")
-    if isinstance(cause, SpaceError):
-        return f"{loc}.{cause.key}", cause.message, False
-    return loc, msg.removeprefix("Value error, "), not loc.startswith("tune.space")
+def _validation_error(err: ValidationError) -> tuple[str, str, str]:
+    """(dotted field, message, ``"; got <input>"`` where the input is worth quoting, else "") of
+    the first error; a search-space entry's error names its key (``tune.space.ppo.gamma``)."""
+    p = first_problem(err)
+    if isinstance(p.cause, SpaceError):
+        return f"{p.field}.{p.cause.key}", p.cause.message, ""
+    return p.field, p.message, "" if p.field.startswith("tune.space") else f"; got {p.input!r}"
 
 
 def _set_tune(data: dict[str, Any], key: str, rest: str, value: Any) -> None:
@@ -476,9 +467,8 @@ def make_config(agent: str, overrides: dict[str, Any] | None = None,
     try:
         config = RunConfig(**data)
     except ValidationError as err:
-        name, msg, quote = _validation_error(err)
-        first = err.errors()[0]
-        raise InputError(name, f"{msg}; got {first.get('input')!r}" if quote else msg) from None
+        name, msg, got = _validation_error(err)
+        raise InputError(name, msg + got) from None
     check_config(config)
     return config
 
