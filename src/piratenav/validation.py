@@ -5,9 +5,9 @@ file model, and the translation of a pydantic ``ValidationError`` into the one-l
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Annotated, Any, Callable
 
-from pydantic import BaseModel, ConfigDict, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from piratenav.errors import InputError
 
@@ -16,6 +16,10 @@ class FrozenModel(BaseModel):
     """Immutable, and unknown fields are errors (``extra="forbid"``)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+#: A chance (or a share) in [0, 1]: ``p_tee: Probability = 0.5``.
+Probability = Annotated[float, Field(ge=0.0, le=1.0)]
 
 
 @dataclass(frozen=True)

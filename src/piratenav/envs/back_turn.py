@@ -22,23 +22,14 @@ from dataclasses import dataclass
 import numpy as np
 from pydantic import Field, model_validator
 
-from piratenav.envs import rewards
-from piratenav.envs.base import DriveTask, Episode, Evaluation, PirateEnv
-from piratenav.envs.config import DriveActionSpace, DriveConfig
-from piratenav.envs.scenarios import (
-    BEND_PRESETS,
-    NetworkSpec,
-    PathStart,
-    draw_bend,
-    draw_direction,
-    first_bend,
-    travel_in,
-    turn_path,
-)
-from piratenav.errors import InputError
+from piratenav.envs.base import Episode, PirateEnv
+from piratenav.envs.common import ReachTask, bend_spec, check_static, scenario_bend, static_spec
+from piratenav.envs.config import DriveActionSpace, DriveConfig, check_span
+from piratenav.envs.scenarios import BendKind, NetworkSpec, PathStart, travel_in, turn_path
+from piratenav.pipes.elements import TeeOrientation
 from piratenav.pipes.goals import outlets
 from piratenav.pipes.network import PipeNetwork
-from piratenav.sim.sensors import SensorReading
+from piratenav.validation import Probability
 
 #: Straights on the exit outlet: the whole robot (~0.54 m) plus margins fits past the bend.
 EXIT_LEAD_OUT = 5
@@ -49,8 +40,8 @@ class BackTurnConfig(DriveConfig):
 
     action_space: DriveActionSpace = "12"
     #: §5.3.1: 75% tees, 25% corners; tees 50/50 longitudinal/transversal.
-    p_tee: float = Field(default=0.75, ge=0.0, le=1.0)
-    p_transversal: float = Field(default=0.5, ge=0.0, le=1.0)
+    p_tee: Probability = 0.75
+    p_transversal: Probability = 0.5
     static: str | None = None
     lead_in: int = Field(default=3, ge=3, le=20)
     #: The front tip starts this far (m) past the end of the turn's arc, drawn from [min, max].
@@ -60,12 +51,8 @@ class BackTurnConfig(DriveConfig):
 
     @model_validator(mode="after")
     def _check(self) -> BackTurnConfig:
-        if self.static is not None and self.static not in BEND_PRESETS:
-            raise InputError("static", f"must be None or one of {', '.join(BEND_PRESETS)}; "
-                                       f"got {self.static!r}")
-        lo, hi = self.tip_past_arc
-        if not 0.05 <= lo <= hi <= 0.4:
-            raise ValueError("tip_past_arc: need 0.05 <= min <= max <= 0.4 m")
+        check_static(self.static)
+        check_span("tip_past_arc", self.tip_past_arc, 0.05, 0.4, "m")
         return self
 
 
@@ -91,11 +78,11 @@ def exit_port(network: PipeNetwork, bend: int, rng: np.random.Generator | None =
     return turning[int(rng.integers(len(turning)))]
 
 
-class BackTurnTask(DriveTask[BackTurnConfig, ExitGoal]):
+class BackTurnTask(ReachTask[BackTurnConfig, ExitGoal]):
     """Get the whole robot out of the bend (see module doc)."""
 
     name = "back_turn"
-    term_names = ("progress", "clamp", "end")
+    remaining_key = "distance_to_exit"
 
     @staticmethod
     def goal_for(network: PipeNetwork, bend: int, port: int | None = None) -> ExitGoal:
@@ -109,25 +96,6 @@ class BackTurnTask(DriveTask[BackTurnConfig, ExitGoal]):
         assert g is not None
         return self.config.exit_margin - float(np.dot(self.rear() - g.point, g.axis))
 
-    def on_attach(self) -> None:
-        self._previous = self.remaining()
-
-    def measures(self, reading: SensorReading) -> dict[str, float]:
-        return {"distance_to_exit": self.remaining()}
-
-    def evaluate(self, reading: SensorReading) -> Evaluation:
-        w = self.config.rewards
-        d = self.remaining()
-        travelled = self.track(reading)
-        failure = self.failure()
-        success = not failure and d <= 0.0
-        terms = {"progress": rewards.progress(self._previous, d, w.progress),
-                 "clamp": self.clamp_term(reading),
-                 "end": rewards.end_reward(success, False, w.end)}
-        self._previous = d
-        return Evaluation(terms, success or bool(failure), success, False, travelled, failure,
-                          {"distance_to_exit": d})
-
 
 class BackTurnEnv(PirateEnv[BackTurnConfig]):
     """``piratenav/BackTurn-v0`` (see :mod:`piratenav.envs.back_turn`)."""
@@ -138,27 +106,23 @@ class BackTurnEnv(PirateEnv[BackTurnConfig]):
     def sample_spec(self, rng: np.random.Generator) -> NetworkSpec:
         c = self.config
         exit_first = bool(rng.random() < 0.5)
-        outs = (EXIT_LEAD_OUT, EXIT_LEAD_OUT)
         if c.static is not None:
-            return NetworkSpec(lead_in=c.lead_in, lead_out=outs, static=c.static,
-                               nominal_diameter=c.nominal_diameter,
-                               element_length=c.element_length)
-        direction = draw_direction(c.start_orientation, rng)
-        wide = bool(rng.random() < c.p_wide_start)
-        bend, rotation, tee = draw_bend(rng, c.p_tee, c.p_transversal)
-        if bend == "tee" and tee == "transversal":
-            # both run outlets turn: a long lead-out on the one drawn, one straight on the other
-            outs = (EXIT_LEAD_OUT, 1) if exit_first else (1, EXIT_LEAD_OUT)
-        elif bend == "tee":
-            outs = (1, EXIT_LEAD_OUT)  # longitudinal: straight on (port 1), branch (port 2)
-        return NetworkSpec(direction, wide, c.lead_in, bend, rotation, tee, outs, False,
-                           c.nominal_diameter, c.element_length)
+            return static_spec(c, c.static, c.lead_in, (EXIT_LEAD_OUT, EXIT_LEAD_OUT))
+
+        def lead_out(bend: BendKind, tee: TeeOrientation) -> tuple[int, ...]:
+            if bend == "tee" and tee == "transversal":
+                # both run outlets turn: a long lead-out on the one drawn, one straight on the other
+                return (EXIT_LEAD_OUT, 1) if exit_first else (1, EXIT_LEAD_OUT)
+            if bend == "tee":
+                return (1, EXIT_LEAD_OUT)  # longitudinal: straight on (port 1), branch (port 2)
+            return (EXIT_LEAD_OUT, EXIT_LEAD_OUT)
+
+        return bend_spec(c, rng, c.lead_in, c.p_tee, c.p_transversal, lead_out)
 
     def sample_episode(self, network: PipeNetwork, spec: NetworkSpec,
                        rng: np.random.Generator) -> Episode:
         c = self.config
-        bend = first_bend(network)
-        assert bend is not None
+        bend = scenario_bend(network)
         ports = outlets(network, bend)
         if spec.static is None and network.elements[bend].kind == "tee" \
                 and network.elements[bend].orientation == "transversal":

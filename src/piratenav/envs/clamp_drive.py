@@ -20,18 +20,12 @@ from dataclasses import dataclass
 import numpy as np
 from pydantic import Field, model_validator
 
-from piratenav.envs import rewards
-from piratenav.envs.base import DriveTask, Episode, Evaluation, PirateEnv
-from piratenav.envs.config import DriveActionSpace, DriveConfig
-from piratenav.envs.scenarios import (
-    NetworkSpec,
-    StraightStart,
-    draw_bend,
-    draw_direction,
-    end_of_straights,
-)
+from piratenav.envs.base import Episode, PirateEnv
+from piratenav.envs.common import ReachTask, draw_start_pipe
+from piratenav.envs.config import DriveActionSpace, DriveConfig, check_span
+from piratenav.envs.scenarios import NetworkSpec, StraightStart, draw_bend, end_of_straights
 from piratenav.pipes.network import PipeNetwork
-from piratenav.sim.sensors import SensorReading
+from piratenav.validation import Probability
 
 
 class ClampDriveConfig(DriveConfig):
@@ -42,19 +36,17 @@ class ClampDriveConfig(DriveConfig):
     #: Straights in the segment, drawn uniformly from [min, max] (the robot occupies ~4).
     segment_length: tuple[int, int] = (8, 12)
     #: §5.3.2: share of episodes whose segment has a reducer in its middle.
-    p_reducer: float = Field(default=0.2, ge=0.0, le=1.0)
+    p_reducer: Probability = 0.2
     #: A bend after the segment, with the generator's default odds (§5.3.2).
     bend_after: bool = True
-    p_tee: float = Field(default=0.5, ge=0.0, le=1.0)
-    p_transversal: float = Field(default=0.5, ge=0.0, le=1.0)
+    p_tee: Probability = 0.5
+    p_transversal: Probability = 0.5
     #: Success when the front tip is this close to the segment's end (m).
     end_margin: float = Field(default=0.02, ge=0.0, le=0.5)
 
     @model_validator(mode="after")
     def _check(self) -> ClampDriveConfig:
-        lo, hi = self.segment_length
-        if not 6 <= lo <= hi <= 40:
-            raise ValueError("segment_length: need 6 <= min <= max <= 40 straights")
+        check_span("segment_length", self.segment_length, 6, 40, "straights")
         return self
 
 
@@ -66,11 +58,11 @@ class SegmentGoal:
     axis: np.ndarray
 
 
-class ClampDriveTask(DriveTask[ClampDriveConfig, SegmentGoal]):
+class ClampDriveTask(ReachTask[ClampDriveConfig, SegmentGoal]):
     """Drive to the end of the straight segment (see module doc)."""
 
     name = "clamp_drive"
-    term_names = ("progress", "clamp", "end")
+    remaining_key = "distance_to_end"
 
     @staticmethod
     def goal_for(network: PipeNetwork, element: int | None = None,
@@ -90,24 +82,8 @@ class ClampDriveTask(DriveTask[ClampDriveConfig, SegmentGoal]):
         assert self.goal is not None
         return float(np.dot(self.goal.end - self.front(), self.goal.axis))
 
-    def on_attach(self) -> None:
-        self._previous = self.remaining()
-
-    def measures(self, reading: SensorReading) -> dict[str, float]:
-        return {"distance_to_end": self.remaining()}
-
-    def evaluate(self, reading: SensorReading) -> Evaluation:
-        w = self.config.rewards
-        d = self.remaining()
-        travelled = self.track(reading)
-        failure = self.failure()
-        success = not failure and d <= self.config.end_margin
-        terms = {"progress": rewards.progress(self._previous, d, w.progress),
-                 "clamp": self.clamp_term(reading),
-                 "end": rewards.end_reward(success, False, w.end)}
-        self._previous = d
-        return Evaluation(terms, success or bool(failure), success, False, travelled, failure,
-                          {"distance_to_end": d})
+    def done_within(self) -> float:
+        return self.config.end_margin
 
 
 class ClampDriveEnv(PirateEnv[ClampDriveConfig]):
@@ -118,8 +94,7 @@ class ClampDriveEnv(PirateEnv[ClampDriveConfig]):
 
     def sample_spec(self, rng: np.random.Generator) -> NetworkSpec:
         c = self.config
-        direction = draw_direction(c.start_orientation, rng)
-        wide = bool(rng.random() < c.p_wide_start)
+        direction, wide = draw_start_pipe(c, rng)
         length = int(rng.integers(c.segment_length[0], c.segment_length[1] + 1))
         reducer = bool(rng.random() < c.p_reducer)
         bend, rotation, tee = draw_bend(rng, c.p_tee, c.p_transversal)

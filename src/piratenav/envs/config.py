@@ -18,7 +18,7 @@ from pydantic import BaseModel, Field, ValidationError, field_validator
 
 from piratenav.errors import InputError
 from piratenav.sim.world import TIMESTEP
-from piratenav.validation import FrozenModel, Problem, input_error
+from piratenav.validation import FrozenModel, Probability, Problem, input_error
 
 StartOrientation = Literal["random", "horizontal", "up", "down"]
 DriveActionSpace = Literal["9", "9-backward", "10", "12"]
@@ -72,7 +72,7 @@ class EnvConfig(FrozenModel):
     #: not reach the target in a certain amount of time"); then ``truncated`` is True.
     max_episode_seconds: float = Field(default=30.0, gt=0.0, le=3600.0)
     #: §5.3: chance of the 1.2× wide start pipe.
-    p_wide_start: float = Field(default=0.5, ge=0.0, le=1.0)
+    p_wide_start: Probability = 0.5
     #: §5.3: the start pipe's direction, drawn uniformly from horizontal/up/down by default.
     start_orientation: StartOrientation = "random"
     #: Nominal pipe diameter (m) and the generator's geometry (see NetworkConfig).
@@ -118,6 +118,14 @@ class DriveConfig(EnvConfig):
     clamp_joint: ClampJoint = "bend_1"
     #: Velocity-driven clamp joint (True) or a position setpoint like the others (False).
     forced_clamp: bool = True
+
+
+def check_span(name: str, span: tuple[float, float], low: float, high: float, unit: str) -> None:
+    """A ``(min, max)`` option ``name`` lies in ``low <= min <= max <= high``; else a
+    ``ValueError`` "name: need …" (a model check names its field first)."""
+    lo, hi = span
+    if not low <= lo <= hi <= high:
+        raise ValueError(f"{name}: need {low:g} <= min <= max <= {high:g} {unit}")
 
 
 def _nest(kwargs: dict[str, Any]) -> dict[str, Any]:

@@ -39,17 +39,14 @@ from pydantic import Field, model_validator
 
 from piratenav.envs import rewards
 from piratenav.envs.base import DriveTask, Episode, Evaluation, PirateEnv, StateField
+from piratenav.envs.common import bend_spec, check_static, scenario_bend, static_spec
 from piratenav.envs.config import DriveConfig
 from piratenav.envs.scenarios import (
-    BEND_PRESETS,
     NetworkSpec,
     PathStart,
     StraightStart,
     binary_label,
     direction_of,
-    draw_bend,
-    draw_direction,
-    first_bend,
     junction,
     lead_out_for,
     straight_before,
@@ -69,6 +66,7 @@ from piratenav.pipes.goals import (
 from piratenav.pipes.network import PipeNetwork
 from piratenav.robot.model import RobotConfig, posture_frame, station_offsets
 from piratenav.sim.sensors import SensorReading
+from piratenav.validation import Probability
 
 GoalVariant = Literal["none", "binary", "binary-index", "directional", "position"]
 Curriculum = Literal["none", "facing", "between", "far"]
@@ -95,7 +93,7 @@ class EnterTurnConfig(DriveConfig):
 
     goal: GoalVariant = "binary"
     #: §5.3.3: ~75% of episodes have a tee, the rest a corner.
-    p_tee: float = Field(default=0.75, ge=0.0, le=1.0)
+    p_tee: Probability = 0.75
     #: §5.3.3/§6.6.1: transversal tees in later experiments; longitudinal selectable.
     tee_orientation: Literal["transversal", "longitudinal", "random"] = "transversal"
     curriculum: Curriculum = "none"
@@ -112,9 +110,7 @@ class EnterTurnConfig(DriveConfig):
 
     @model_validator(mode="after")
     def _check(self) -> EnterTurnConfig:
-        if self.static is not None and self.static not in BEND_PRESETS:
-            raise InputError("static", f"must be None or one of {', '.join(BEND_PRESETS)}; "
-                                       f"got {self.static!r}")
+        check_static(self.static)
         return self
 
     @property
@@ -260,21 +256,14 @@ class EnterTurnEnv(PirateEnv[EnterTurnConfig]):
         n = lead_out_for(c.effective_target_distance, c.element_length)
         static = c.scenario_static
         if static is not None:
-            return NetworkSpec(lead_in=c.lead_in, lead_out=(n, n), static=static,
-                               nominal_diameter=c.nominal_diameter,
-                               element_length=c.element_length)
-        direction = draw_direction(c.start_orientation, rng)
-        wide = bool(rng.random() < c.p_wide_start)
+            return static_spec(c, static, c.lead_in, (n, n))
         p_trans = {"transversal": 1.0, "longitudinal": 0.0, "random": 0.5}[c.tee_orientation]
-        bend, rotation, tee = draw_bend(rng, c.p_tee, p_trans)
-        return NetworkSpec(direction, wide, c.lead_in, bend, rotation, tee, (n, n), False,
-                           c.nominal_diameter, c.element_length)
+        return bend_spec(c, rng, c.lead_in, c.p_tee, p_trans, (n, n))
 
     def sample_episode(self, network: PipeNetwork, spec: NetworkSpec,
                        rng: np.random.Generator) -> Episode:
         c = self.config
-        bend = first_bend(network)
-        assert bend is not None
+        bend = scenario_bend(network)
         ports = outlets(network, bend)
         port = ports[int(rng.integers(len(ports)))]
         goal = self.task.goal_for(network, bend, port=port)

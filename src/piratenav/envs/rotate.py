@@ -28,18 +28,13 @@ from piratenav.envs import rewards
 from piratenav.envs.actions import ActionMap, rotate_action_map
 from piratenav.envs.base import Episode, Evaluation, PirateEnv, StateField, Task
 from piratenav.envs.config import EnvConfig
-from piratenav.envs.scenarios import (
-    NetworkSpec,
-    StraightStart,
-    draw_bend,
-    draw_direction,
-    first_bend,
-    turn_roll,
-)
 from piratenav.envs.back_turn import exit_port
+from piratenav.envs.common import bend_spec, scenario_bend
+from piratenav.envs.scenarios import NetworkSpec, StraightStart, turn_roll
 from piratenav.pipes.network import PipeNetwork
 from piratenav.robot import names as N
 from piratenav.sim.sensors import SensorReading, roll_angle
+from piratenav.validation import Probability
 
 
 #: The start: the roll joint at this arclength (m) of element 2 (0.4 m from the start port).
@@ -55,8 +50,8 @@ class RotateConfig(EnvConfig):
     #: §4.2: the subgoal is reached within 5°.
     tolerance_deg: float = Field(default=5.0, gt=0.0, le=90.0)
     success_halves: Literal["front", "both"] = "front"
-    p_tee: float = Field(default=0.5, ge=0.0, le=1.0)
-    p_transversal: float = Field(default=0.5, ge=0.0, le=1.0)
+    p_tee: Probability = 0.5
+    p_transversal: Probability = 0.5
     lead_in: int = Field(default=5, ge=5, le=20)
 
     @property
@@ -143,17 +138,12 @@ class RotateEnv(PirateEnv[RotateConfig]):
 
     def sample_spec(self, rng: np.random.Generator) -> NetworkSpec:
         c = self.config
-        direction = draw_direction(c.start_orientation, rng)
-        wide = bool(rng.random() < c.p_wide_start)
-        bend, rotation, tee = draw_bend(rng, c.p_tee, c.p_transversal)
-        return NetworkSpec(direction, wide, c.lead_in, bend, rotation, tee, (1, 1), False,
-                           c.nominal_diameter, c.element_length)
+        return bend_spec(c, rng, c.lead_in, c.p_tee, c.p_transversal)
 
     def sample_episode(self, network: PipeNetwork, spec: NetworkSpec,
                        rng: np.random.Generator) -> Episode:
         c = self.config
-        bend = first_bend(network)
-        assert bend is not None
+        bend = scenario_bend(network)
         port = exit_port(network, bend, rng)
         uniform = float(rng.uniform(-np.pi, np.pi))
         goal = turn_roll(network, bend, port) if c.goal_mode == "bend" else uniform

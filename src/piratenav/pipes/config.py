@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
 
 from pydantic import Field, ValidationError, model_validator
 
-from piratenav.validation import FrozenModel, input_error
+from piratenav.validation import FrozenModel, Probability, input_error
 
 StartOrientation = Literal["horizontal", "up", "down", "random"]
+#: A segment's length in straight elements.
+Straights = Annotated[int, Field(ge=1, le=100)]
+#: A length of the generator's geometry (m).
+Length = Annotated[float, Field(gt=0.0, le=5.0)]
 
 
 class NetworkConfig(FrozenModel):
@@ -21,25 +25,38 @@ class NetworkConfig(FrozenModel):
     quarter turns.
     """
 
+    #: Direction of the start pipe (§5.3: horizontal, up, down, or one of them at random).
     start: StartOrientation = "horizontal"
-    first_length: int = Field(default=4, ge=1, le=100)
-    min_length: int = Field(default=2, ge=1, le=100)
-    max_length: int = Field(default=5, ge=1, le=100)
+    #: Straights of the first segment, the one the robot starts in.
+    first_length: Straights = 4
+    #: Straights of each further segment, drawn uniformly from [min_length, max_length].
+    min_length: Straights = 2
+    max_length: Straights = 5
+    #: Segments of an open network, the first included.
     segments: int = Field(default=5, ge=0, le=500)
+    #: Mitred corners instead of smooth bends of ``bend_radius``.
     sharp_corners: bool = False
-    p_tee: float = Field(default=0.5, ge=0.0, le=1.0)
-    p_transversal: float = Field(default=0.5, ge=0.0, le=1.0)
-    p_reducer: float = Field(default=0.2, ge=0.0, le=1.0)
-    p_wide_start: float = Field(default=0.5, ge=0.0, le=1.0)
+    #: Chance that a bend is a tee (else a corner), and that a tee lies transversal (else
+    #: longitudinal).
+    p_tee: Probability = 0.5
+    p_transversal: Probability = 0.5
+    #: Chance of a reducer in the middle of a segment (§5.1.1), and of the wide start pipe.
+    p_reducer: Probability = 0.2
+    p_wide_start: Probability = 0.5
     closed: bool = False
     loops: Literal[1, 2, "random"] = "random"
     static: tuple[int, ...] | None = None
+    #: The orientation of every tee of a ``static`` network.
     static_tee: Literal["transversal", "longitudinal"] = "transversal"
+    #: Inner diameter (m) of the nominal pipe; the wide pipe is ``wide_factor`` times that.
     nominal_diameter: float = Field(default=0.1, gt=0.03, le=1.0)
     wide_factor: float = Field(default=1.2, gt=1.0, le=2.0)
-    element_length: float = Field(default=0.15, gt=0.0, le=5.0)
-    bend_radius: float = Field(default=0.15, gt=0.0, le=5.0)
-    tee_arm: float = Field(default=0.15, gt=0.0, le=5.0)
+    #: Lengths (m): a straight element, a smooth corner's centreline radius, a tee's arm from
+    #: the junction to each port.
+    element_length: Length = 0.15
+    bend_radius: Length = 0.15
+    tee_arm: Length = 0.15
+    #: Networks drawn before giving up on one free of self-intersection.
     max_attempts: int = Field(default=200, ge=1, le=100000)
 
     @model_validator(mode="after")
