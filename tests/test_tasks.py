@@ -1,4 +1,5 @@
-"""The task table: every reference imports, every spelling finds its row, Gymnasium knows every id."""
+"""The task table: every reference imports, every spelling finds its row, Gymnasium knows each
+id."""
 
 from __future__ import annotations
 
@@ -50,7 +51,8 @@ def test_the_three_spellings_of_clamp_drive() -> None:
 def test_unknown_keys_name_the_field_and_list_the_agents() -> None:
     with pytest.raises(InputError) as err:
         task("clamp")
-    assert err.value.field == "task" and "clamp-drive, enter-turn, back-turn, rotate" in str(err.value)
+    assert err.value.field == "task"
+    assert "clamp-drive, enter-turn, back-turn, rotate" in str(err.value)
     with pytest.raises(InputError, match=r"^agent: unknown agent 'ClampDrive'; allowed: "
                                          r"clamp-drive, enter-turn, back-turn, rotate$"):
         agent_task("ClampDrive")

@@ -60,7 +60,8 @@ from piratenav.envs.rotate import RollGoal, RotateConfig, RotateEnv, RotateTask
 from piratenav.tasks import TASKS
 
 #: Gymnasium id -> env class, read from :data:`piratenav.tasks.TASKS`.
-ENVS: dict[str, type[PirateEnv]] = {t.env_id: t.load("env") for t in TASKS}  # type: ignore[type-arg]
+ENVS: dict[str, type[PirateEnv]] = {  # type: ignore[type-arg]
+    t.env_id: t.load("env") for t in TASKS}
 
 __all__ = [
     "ENVS", "BackTurnConfig", "BackTurnEnv", "BackTurnTask", "ClampDriveConfig", "ClampDriveEnv",
