@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from piratenav.cli import main
-from piratenav.rl.config import ENV_ID, make_config
+from piratenav.rl.config import make_config
+from piratenav.tasks import task
 from piratenav.rl.envs import eval_seed
 from piratenav.rl.evaluate import evaluate, load_model, resolve_policy
 from piratenav.rl.export import OnnxPolicy, export_onnx, load_obs_norm, normalize_obs
@@ -48,7 +49,7 @@ def _fresh_run(folder: Path, agent: str, model_name: str, obs_norm: bool) -> Pat
     from piratenav.rl.train import algorithm_class
 
     config = make_config(agent, {"policy.model": model_name, "env.max_episode_seconds": 2.0})
-    env = gym.make(ENV_ID[agent], **config.env)
+    env = gym.make(task(agent).env_id, **config.env)
     name, kwargs = policy_spec(config.policy)
     model = algorithm_class(config)(name, env, policy_kwargs=kwargs, seed=0, n_steps=16,
                                     batch_size=16, device="cpu")
@@ -80,7 +81,7 @@ def shipped(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
 
 def test_shipped_clamp_drive_agrees(shipped: dict[str, Any]) -> None:
     model = shipped["model"]
-    env = gym.make(ENV_ID["clamp-drive"], **shipped["config"].env)
+    env = gym.make(task("clamp-drive").env_id, **shipped["config"].env)
     seen = _record(env, model, 12, eval_seed(0, 0))
     env.close()
     runner = OnnxPolicy(shipped["onnx"])
@@ -103,7 +104,7 @@ def test_goal_policy_with_obs_norm_agrees(tmp_path: Path) -> None:
     assert info["inputs"] == ["image", "state", "goal"] and info["obs_norm"]
     model = load_model(*resolve_policy("enter-turn", run))
     norm = load_obs_norm(run / "model.zip")
-    env = gym.make(ENV_ID["enter-turn"], **SHORT)
+    env = gym.make(task("enter-turn").env_id, **SHORT)
     batch = _batch(_record(env, model, 8, eval_seed(1, 0)))
     env.close()
     (got,) = OnnxPolicy(tmp_path / "et.onnx").run(batch)
@@ -119,7 +120,7 @@ def test_recurrent_policy_carries_its_state(tmp_path: Path) -> None:
     assert info["recurrent"] and info["outputs"] == ["action", "lstm_h_out", "lstm_c_out"]
     model = load_model(*resolve_policy("enter-turn", run))
     runner = OnnxPolicy(tmp_path / "lstm.onnx")
-    env = gym.make(ENV_ID["enter-turn"], **SHORT)
+    env = gym.make(task("enter-turn").env_id, **SHORT)
     seen = _record(env, model, 6, eval_seed(2, 0))
     env.close()
     state, start = None, np.ones((1,), dtype=bool)

@@ -38,6 +38,6 @@ def write_pictures(net: PipeNetwork, png: Path | None, stl: Path | None,
 
         plot_graph(net, graph_png, waypoints=waypoints)
     if stl is not None:
-        from piratenav.pipes.geometry import export_stl
+        from piratenav.pipes.mesh import export_stl
 
         export_stl(net, stl)

@@ -31,6 +31,7 @@ def _same_agent(given: str | None, agent: str, source: str) -> None:
 
 def _cmd_train(args: argparse.Namespace) -> int:
     from piratenav.rl.config import load_config, make_config
+    from piratenav.tasks import AGENTS
     from piratenav.rl.train import CONFIG as RUN_CONFIG
     from piratenav.rl.train import train
 
@@ -54,7 +55,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
             _same_agent(args.agent, base.agent, f"--config {args.config}")
         agent = base.agent if base is not None else args.agent
         if agent is None:
-            raise InputError("agent", "give an agent (clamp-drive, enter-turn, back-turn, rotate), "
+            raise InputError("agent", f"give an agent ({', '.join(AGENTS)}), "
                                       "--config FILE or --resume DIR")
         config = make_config(agent, _overrides(args), base=base)
         out = Path(args.out) if args.out else Path("runs") / f"{agent}-seed{config.train.seed}"

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from collections import deque
 from dataclasses import dataclass
 from functools import cached_property
@@ -18,10 +17,11 @@ from typing import Annotated, Any, Iterable, Literal
 
 import networkx as nx
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError
+from pydantic import ConfigDict, Field, Strict, ValidationError
 from scipy.spatial import cKDTree
 
 from piratenav.errors import InputError
+from piratenav.io import atomic_write_text
 from piratenav.pipes.elements import (
     ANGLE_TOLERANCE,
     POSITION_TOLERANCE,
@@ -30,6 +30,7 @@ from piratenav.pipes.elements import (
     TeeOrientation,
     vec,
 )
+from piratenav.validation import FrozenModel, input_error
 
 FORMAT_NAME = "piratenav.network"
 FORMAT_VERSION = 1
@@ -48,17 +49,19 @@ WALL_THICKNESS = 0.005
 # ---- the file format, as pydantic models -------------------------------------------------
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+class _FileModel(FrozenModel):
+    """A model of the network file: every number must be finite."""
+
+    model_config = ConfigDict(allow_inf_nan=False)
 
 
-class PortModel(_Strict):
+class PortModel(_FileModel):
     position: tuple[float, float, float]
     direction: tuple[float, float, float]
     diameter: float = Field(gt=0.0)
 
 
-class ElementModel(_Strict):
+class ElementModel(_FileModel):
     index: int = Field(ge=0)
     kind: Literal["straight", "corner", "reducer", "tee"]
     ports: list[PortModel]
@@ -69,7 +72,7 @@ class ElementModel(_Strict):
     entry_port: int = Field(default=0, ge=0, le=2)
 
 
-class NetworkModel(_Strict):
+class NetworkModel(_FileModel):
     format: Literal["piratenav.network"]
     version: Annotated[int, Strict()] = Field(ge=1, le=1)
     nominal_diameter: float = Field(gt=0.0)
@@ -77,14 +80,6 @@ class NetworkModel(_Strict):
     connections: list[tuple[tuple[int, int], tuple[int, int]]]
     start: tuple[int, int]
     meta: dict[str, Any] = Field(default_factory=dict)
-
-
-def _pydantic_error(err: ValidationError) -> InputError:
-    first = err.errors()[0]
-    loc = ""
-    for part in first["loc"]:
-        loc += f"[{part}]" if isinstance(part, int) else (f".{part}" if loc else str(part))
-    return InputError(loc or "network", first["msg"])
 
 
 # ---- the network -------------------------------------------------------------------------
@@ -347,7 +342,7 @@ class PipeNetwork:
         try:
             model = NetworkModel.model_validate(data)
         except ValidationError as err:
-            raise _pydantic_error(err) from None
+            raise input_error(err, "network", brackets=True) from None
         elements = []
         for i, em in enumerate(model.elements):
             if em.index != i:
@@ -387,31 +382,6 @@ class PipeNetwork:
                                              f"byte {err.object[err.start]:#04x} at offset "
                                              f"{err.start})") from None
         return cls.from_json(text)
-
-
-def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
-    """Write ``text`` to ``path`` through a temporary file and an atomic rename."""
-    return atomic_write_bytes(path, text.encode())
-
-
-def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
-    """Write ``data`` to ``path`` through a temporary file and an atomic rename."""
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return target
 
 
 # ---- validation --------------------------------------------------------------------------

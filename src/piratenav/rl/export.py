@@ -38,7 +38,8 @@ from typing import Any
 import numpy as np
 
 from piratenav.errors import InputError
-from piratenav.rl.config import ENV_ID, RunConfig
+from piratenav.rl.config import RunConfig
+from piratenav.tasks import agent_task
 
 OPSET = 17
 OBS_KEYS = ("image", "state", "goal")
@@ -174,8 +175,7 @@ def export_onnx(agent: str, out: str | Path, policy: str | Path | None = None) -
 
     from piratenav.rl.evaluate import load_model, resolve_policy
 
-    if agent not in ENV_ID:
-        raise InputError("agent", f"unknown agent {agent!r}; allowed: {', '.join(ENV_ID)}")
+    agent_task(agent)
     path = check_out_path(out)
     model_path, config = resolve_policy(agent, policy)
     model = load_model(model_path, config)
