@@ -5,11 +5,14 @@ pictures, a video and ``summary.json``."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+from piratenav.sim.render import VideoSettings
 
 #: The demo network's segments unless given.
 DEMO_SEGMENTS = 3
@@ -30,6 +33,8 @@ class DemoOptions:
     wide: bool = False
     rotation: int = 0
     video: bool = True
+    #: Frame size and rate of the video (default 512×240 at 10 fps; ``HD``: 1280×720 at 30).
+    video_settings: VideoSettings = field(default_factory=VideoSettings)
     scripted: bool = False  # the scripted moves everywhere: the baseline, no learned option
 
 
@@ -65,8 +70,9 @@ def run_demo(options: DemoOptions) -> DemoResult:
         select_gl_backend()
     from piratenav.apps.network import make_network, write_pictures
     from piratenav.hierarchy import build_registry, run_hierarchy
+    from piratenav.apps.video import VideoRecorder, narrate
     from piratenav.pipes.planning import plan_route
-    from piratenav.sim.render import VideoHook, check_rendering, check_video_path
+    from piratenav.sim.render import check_rendering, check_video_path
 
     out = Path(options.out)
     video = out / VIDEO_NAME
@@ -80,11 +86,12 @@ def run_demo(options: DemoOptions) -> DemoResult:
     net.save(out / "network.json")
     write_pictures(net, out / "network.png", out / "network.stl", out / "graph.png",
                    waypoints=[w.index for w in route.waypoints])
-    hook = VideoHook(width=320, height=240) if options.video else None
-    result = run_hierarchy(net, seed=options.seed, registry=registry, on_frame=hook,
-                           frame_every=20)
-    if hook is not None:
-        hook.save(video, fps=10)
+    settings = options.video_settings
+    recorder = VideoRecorder(video, settings, option="top level") if options.video else None
+    with recorder or contextlib.nullcontext():
+        result = run_hierarchy(net, seed=options.seed,
+                               registry=narrate(registry, recorder) if recorder else registry,
+                               on_frame=recorder, frame_every=settings.frame_every)
     summary = {
         "out": str(out), "seed": options.seed, "controller": "hierarchy", **net.summary(),
         "route_to": route.target, "route_elements": len(route.elements),

@@ -150,3 +150,19 @@ def network_from_args(args: argparse.Namespace) -> Any:
     with network_flags():
         return make_network(args.seed, network_options(args), preset=args.preset,
                             wide=args.wide, rotation=args.rotation)
+
+
+def add_video_options(p: argparse.ArgumentParser, what: str) -> None:
+    """``--hd``, ``--video-size WxH`` and ``--fps N`` of a command that writes a video."""
+    g = p.add_argument_group("video")
+    g.add_argument("--hd", action="store_true", help=f"{what} in HD: 1280x720 at 30 fps")
+    g.add_argument("--video-size", metavar="WxH", help="frame size, multiples of 8 "
+                                                       "(default 512x240; --hd 1280x720)")
+    g.add_argument("--fps", type=positive_int, help="frames per second (default 10; --hd 30)")
+
+
+def video_settings_from_args(args: argparse.Namespace, speedup: float | None = None) -> Any:
+    """The :class:`~piratenav.sim.render.VideoSettings` the video flags give."""
+    from piratenav.sim.render import video_settings
+
+    return video_settings(args.hd, args.video_size, args.fps, speedup)

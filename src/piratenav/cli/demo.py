@@ -7,7 +7,13 @@ import json
 from pathlib import Path
 from typing import Any
 
-from piratenav.cli.args import add_network_options, network_flags, network_options
+from piratenav.cli.args import (
+    add_network_options,
+    add_video_options,
+    network_flags,
+    network_options,
+    video_settings_from_args,
+)
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
@@ -15,7 +21,8 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
     options = DemoOptions(out=Path(args.out), seed=args.seed, network=network_options(args),
                           preset=args.preset, wide=args.wide, rotation=args.rotation,
-                          video=not args.no_video, scripted=args.scripted)
+                          video=not args.no_video, scripted=args.scripted,
+                          video_settings=video_settings_from_args(args))
     with network_flags():
         result = run_demo(options)
     print(json.dumps(result.summary))
@@ -29,6 +36,7 @@ def add_parsers(sub: Any, parser_class: type[argparse.ArgumentParser]) -> None:
     add_network_options(demo)
     demo.add_argument("--out", default="runs/demo", help="output folder (default runs/demo)")
     demo.add_argument("--no-video", action="store_true", help="skip the video (faster)")
+    add_video_options(demo, "the video")
     demo.add_argument("--scripted", action="store_true",
                       help="the scripted moves everywhere (the baseline; no learned options)")
     demo.set_defaults(func=_cmd_demo)

@@ -4,11 +4,19 @@ speed figures, and MuJoCo's interactive viewer."""
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 from pathlib import Path
 from typing import Any
 
-from piratenav.cli.args import add_network_options, network_from_args, print_result
+from piratenav.cli.args import (
+    add_network_options,
+    add_video_options,
+    network_from_args,
+    positive_int,
+    print_result,
+    video_settings_from_args,
+)
 from piratenav.errors import InputError
 
 
@@ -27,16 +35,24 @@ def _cmd_scripted(args: argparse.Namespace) -> int:
         net = PipeNetwork.load(args.network)
     else:
         net = preset(args.preset, wide=args.wide, rotation=args.rotation)
-    hook = None
+    recorder = None
+    frame_every = args.frame_every or 10
     if args.video is not None:
-        from piratenav.sim.render import VideoHook, check_rendering
+        from dataclasses import replace
 
+        from piratenav.apps.video import VideoRecorder
+        from piratenav.sim.render import check_rendering
+
+        settings = video_settings_from_args(args, args.speedup)
+        if args.frame_every is not None and args.fps is None:
+            settings = replace(settings, fps=max(1, round(args.speedup / (0.01 * frame_every))))
+        frame_every = args.frame_every or settings.frame_every
         check_rendering()
-        hook = VideoHook()
-    result = run_scripted(net, goal=goal, seed=args.seed, on_frame=hook,
-                          frame_every=args.frame_every)
-    if hook is not None:
-        hook.save(args.video, fps=max(1, round(100 / args.frame_every / args.speedup)))
+        recorder = VideoRecorder(args.video, settings, option="scripted moves",
+                                 subgoal=args.goal or "")
+    with recorder or contextlib.nullcontext():
+        result = run_scripted(net, goal=goal, seed=args.seed, on_frame=recorder,
+                              frame_every=frame_every)
     print_result(args.json, result.to_dict(),
                  f"{'success' if result.success else 'failed'}: {result.reason}; "
                  f"{result.sim_time:.1f} s simulated, {result.distance:.2f} m, "
@@ -84,9 +100,12 @@ def add_parsers(sub: Any, parser_class: type[argparse.ArgumentParser]) -> None:
     scripted.add_argument("--rotation", type=int, default=0, choices=(0, 1, 2, 3),
                           help="preset: corner / longitudinal-tee rotation")
     scripted.add_argument("--video", type=Path, help="write a video (.mp4 or .gif)")
-    scripted.add_argument("--frame-every", type=int, default=10,
-                          help="record a frame every N control steps of 0.01 s (10)")
-    scripted.add_argument("--speedup", type=float, default=2.0, help="video speed-up (2x)")
+    scripted.add_argument("--frame-every", type=positive_int,
+                          help="record a frame every N control steps of 0.01 s (default: "
+                               "from --fps and --speedup)")
+    scripted.add_argument("--speedup", type=float, default=2.0,
+                          help="simulated seconds per video second (2)")
+    add_video_options(scripted, "the video")
     scripted.add_argument("--json", action="store_true", help="last line: one JSON object")
     scripted.set_defaults(func=_cmd_scripted)
 
