@@ -70,7 +70,8 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     env_overrides = assignments(args.set, prefix="env.", command="eval")
     result = evaluate(args.agent, policy=args.policy, episodes=args.episodes, seed=args.seed,
                       deterministic=args.deterministic, env_overrides=env_overrides,
-                      log=None if args.json else print, onnx=args.onnx)
+                      log=None if args.json else print, onnx=args.onnx,
+                      workers=args.workers, address=args.address)
     print_result(args.json, result,
                  f"{result['agent']}: success {100 * result['success_rate']:.1f}% of "
                  f"{result['episodes']} episodes, wrong target "
@@ -130,6 +131,11 @@ def add_parsers(sub: Any, parser_class: type[argparse.ArgumentParser]) -> None:
     ev.add_argument("--onnx", type=Path, metavar="FILE",
                     help="run an exported policy (piratenav export) through onnxruntime, "
                          "without torch; it acts with the mean action")
+    ev.add_argument("--workers", type=positive_int,
+                    help="worker processes (default: every core, at most one per episode); "
+                         "the results do not depend on it")
+    ev.add_argument("--address", metavar="ADDR",
+                    help="run the episodes as Ray tasks on this cluster (as tune --address)")
     ev.add_argument("--json", action="store_true", help="last line: one JSON object")
     ev.set_defaults(func=_cmd_eval)
 

@@ -12,12 +12,20 @@ near 0 drives slowly that way, since the sampled |a| is what moves it.
 
 ``onnx=FILE`` evaluates an exported policy (:mod:`piratenav.rl.export`) through onnxruntime on
 the CPU instead: no torch call on the action path, the mean action, the same summary.
+
+Episodes spread over local worker processes or Ray tasks (:func:`run_job`) in pieces of
+consecutive episode indices; rows are merged in episode order, and since each episode has its
+own seed (the env's reset and a sampled policy's noise) the rows do not depend on the split.
 """
 
 from __future__ import annotations
 
 import json
+import multiprocessing
+import os
 import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
@@ -117,10 +125,12 @@ def _torch_actor(model: Any, deterministic: bool, norm: Any | None
 
 
 def run_episodes(env: Any, reset: Callable[[], None], act: Callable[[dict[str, Any]], Any],
-                 episodes: int, log: Callable[[str], Any] | None = None) -> list[dict[str, Any]]:
-    """``episodes`` episodes of ``act`` (``reset()`` before each); one §6.1 row per episode."""
+                 episodes: int, log: Callable[[str], Any] | None = None, first: int = 0
+                 ) -> list[dict[str, Any]]:
+    """``episodes`` episodes of ``act`` (``reset()`` before each); one §6.1 row per episode,
+    numbered from ``first`` + 1."""
     rows: list[dict[str, Any]] = []
-    for k in range(episodes):
+    for k in range(first, first + episodes):
         obs, info = env.reset()
         reset()
         total = 0.0
@@ -133,31 +143,158 @@ def run_episodes(env: Any, reset: Callable[[], None], act: Callable[[dict[str, A
                 break
         info["episode"] = {"r": total, "l": length}
         rows.append(episode_row(info, episode=k + 1, timestep=0, iteration=0, wall_time=0.0))
-        if log is not None and ((k + 1) % 20 == 0 or k + 1 == episodes):
+        if log is not None and (len(rows) % 20 == 0 or len(rows) == episodes):
             done = sum(r["success"] for r in rows)
-            log(f"{k + 1}/{episodes} episodes, {done} successes")
+            log(f"{len(rows)}/{episodes} episodes, {done} successes")
     return rows
+
+
+@dataclass(frozen=True)
+class EvalJob:
+    """Everything a worker needs to run evaluation episodes (picklable); ``token`` names the
+    evaluation, so a worker builds its env and actor once for all its pieces."""
+
+    token: str
+    agent: str
+    env_id: str
+    path: Path
+    config: RunConfig | None
+    env_kwargs: dict[str, Any]
+    seed: int
+    deterministic: bool
+    onnx: bool
+
+
+#: A worker's env and actor, built on its first chunk and kept for the next ones.
+_WORKER_CACHE: dict[str, tuple[Any, Callable[[], None], Callable[[dict[str, Any]], Any]]] = {}
+
+
+def _build(job: EvalJob) -> tuple[Any, Callable[[], None], Callable[[dict[str, Any]], Any]]:
+    """(env, reset, act) of ``job``: the env seeded per episode, the ONNX or torch actor."""
+    import gymnasium as gym
+
+    from piratenav.rl.envs import SeededEpisodes, eval_seed
+
+    try:
+        env = SeededEpisodes(gym.make(job.env_id, **job.env_kwargs),
+                             lambda k: eval_seed(job.seed, k))
+    except InputError as err:
+        raise InputError(f"env.{err.field}", err.message) from None
+    if job.onnx:
+        from piratenav.rl.export import OnnxPolicy
+
+        runner = OnnxPolicy(job.path)
+        _check_state_shape("--onnx", job.path, tuple(runner.inputs["state"].shape[1:]), env)
+        return env, runner.reset, runner.act
+    import torch
+
+    from piratenav.rl.export import load_obs_norm
+
+    torch.set_num_threads(1)
+    model = load_model(job.path, job.config)
+    _check_state_shape("--policy", job.path, tuple(model.observation_space["state"].shape), env)
+    reset, act = _torch_actor(model, job.deterministic, load_obs_norm(job.path))
+    return env, reset, act
+
+
+def run_chunk(job: EvalJob, start: int, count: int) -> list[dict[str, Any]]:
+    """Episodes ``start`` .. ``start + count - 1`` of ``job`` (a worker's share). Each episode
+    is reset with its own seed and, for a torch policy, the action noise is seeded from it
+    too, so a row does not depend on which worker ran it or what ran before."""
+    if job.token not in _WORKER_CACHE:
+        _WORKER_CACHE.clear()
+        _WORKER_CACHE[job.token] = _build(job)
+    env, reset, act = _WORKER_CACHE[job.token]
+    from piratenav.rl.envs import eval_seed
+
+    env.episodes = start
+    if job.onnx:
+        reset_episode = reset
+    else:
+        import torch
+
+        def reset_episode() -> None:
+            torch.manual_seed(eval_seed(job.seed, env.episodes - 1))
+            reset()
+
+    return run_episodes(env, reset_episode, act, count, first=start)
+
+
+def default_workers(episodes: int) -> int:
+    """Local worker processes by default: every core, at most one per episode."""
+    return max(1, min(os.cpu_count() or 1, episodes))
+
+
+def _chunks(episodes: int, workers: int) -> list[tuple[int, int]]:
+    """(start, count) pieces: about four per worker, so a slow piece does not idle the rest."""
+    size = max(1, -(-episodes // (4 * workers)))
+    return [(k, min(size, episodes - k)) for k in range(0, episodes, size)]
+
+
+def run_job(job: EvalJob, episodes: int, workers: int = 1, address: str | None = None,
+            log: Callable[[str], Any] | None = None) -> list[dict[str, Any]]:
+    """The rows of episodes 0 .. ``episodes`` − 1 of ``job``, in episode order: here
+    (``workers`` 1), in local processes, or as Ray tasks on the cluster at ``address``
+    (the same connection as tuning, :func:`piratenav.rl.tune.cluster.init_ray`)."""
+    pieces = _chunks(episodes, workers)
+    done: list[dict[str, Any]] = []
+
+    def progress(rows: list[dict[str, Any]]) -> None:
+        done.extend(rows)
+        if log is not None:
+            log(f"{len(done)}/{episodes} episodes, {sum(r['success'] for r in done)} successes")
+
+    if address is None and workers == 1:
+        for start, count in pieces:
+            progress(run_chunk(job, start, count))
+        return sorted(done, key=lambda r: r["episode"])
+    if address is not None:
+        import ray
+
+        from piratenav.rl.tune.cluster import init_ray
+
+        started = init_ray(address, verbose=False)
+        try:
+            task = ray.remote(num_cpus=1)(run_chunk)
+            pending = [task.remote(job, start, count) for start, count in pieces]
+            while pending:
+                ready, pending = ray.wait(pending, num_returns=1)
+                progress(ray.get(ready[0]))
+        finally:
+            if started:
+                ray.shutdown()
+        return sorted(done, key=lambda r: r["episode"])
+    context = multiprocessing.get_context("forkserver")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+        futures = [pool.submit(run_chunk, job, start, count) for start, count in pieces]
+        for future in as_completed(futures):
+            progress(future.result())
+    return sorted(done, key=lambda r: r["episode"])
 
 
 def evaluate(agent: str, policy: str | Path | None = None, episodes: int = 200, seed: int = 0,
              deterministic: bool = False, env_overrides: dict[str, Any] | None = None,
-             log: Callable[[str], Any] | None = None, onnx: str | Path | None = None
+             log: Callable[[str], Any] | None = None, onnx: str | Path | None = None,
+             workers: int | None = 1, address: str | None = None, keep_rows: bool = False
              ) -> dict[str, Any]:
     """Run ``episodes`` fresh-seed episodes of ``policy`` on ``agent``'s env; the §6.1 figures.
 
     With ``onnx`` (a file of :func:`piratenav.rl.export.export_onnx`) the actions come from
     onnxruntime instead, without torch; an exported policy acts with its mean, so the result
     is ``deterministic``. The env is then built from the run config stored in the file.
+
+    ``workers`` local processes (``None``: :func:`default_workers`) or Ray tasks on the cluster
+    at ``address`` share the episodes; every episode has its own seed, so the figures are the
+    same whatever the split. ``keep_rows`` adds each episode's row (``rows``).
     """
-    import gymnasium as gym
-
-    from piratenav.rl.envs import SeededEpisodes, eval_seed
-
     env_id = agent_task(agent).env_id
     if episodes < 1:
         raise InputError("--episodes", f"must be at least 1, got {episodes}")
     if seed < 0:
         raise InputError("--seed", f"must be >= 0, got {seed}")
+    if workers is not None and workers < 1:
+        raise InputError("--workers", f"must be at least 1, got {workers}")
+    workers = default_workers(episodes) if workers is None else min(workers, episodes)
     if onnx is not None:
         from piratenav.rl.export import OnnxPolicy
 
@@ -168,33 +305,24 @@ def evaluate(agent: str, policy: str | Path | None = None, episodes: int = 200, 
             raise InputError("--onnx", f"{onnx} is a {runner.agent} policy, not {agent}")
         path, config, deterministic = Path(onnx), runner.config, True
     else:
-        import torch
-
-        torch.set_num_threads(1)
         path, config = resolve_policy(agent, policy)
     env_kwargs = dict(config.env) if config is not None else {}
     env_kwargs.update(env_overrides or {})
-    try:
-        env = SeededEpisodes(gym.make(env_id, **env_kwargs), lambda k: eval_seed(seed, k))
-    except InputError as err:
-        raise InputError(f"env.{err.field}", err.message) from None
-    if onnx is not None:
-        _check_state_shape("--onnx", path, tuple(runner.inputs["state"].shape[1:]), env)
-        reset, act = runner.reset, runner.act
-    else:
-        from piratenav.rl.export import load_obs_norm
-
-        model = load_model(path, config)
-        _check_state_shape("--policy", path, tuple(model.observation_space["state"].shape), env)
-        reset, act = _torch_actor(model, deterministic, load_obs_norm(path))
+    job = EvalJob(f"{os.getpid()}-{time.time_ns()}", agent, env_id, path, config, env_kwargs, seed, deterministic, onnx is not None)
+    # a bad model, env option or state shape: one line here, before any worker starts
+    env, _, _ = _WORKER_CACHE[job.token] = _build(job)
     t0 = time.monotonic()
-    rows = run_episodes(env, reset, act, episodes, log)
+    rows = run_job(job, episodes, workers, address, log)
     env.close()
+    _WORKER_CACHE.clear()
     result: dict[str, Any] = {"agent": agent, "policy": str(path), **summarise(rows),
                               "breakdown": breakdown(rows), "seed": seed,
                               "episode_seeds": f"2*(({seed}<<32)|k)+1, k=0..{episodes - 1}",
                               "deterministic": deterministic, "env": env_kwargs,
+                              "workers": workers if address is None else f"ray:{address}",
                               "wall_time": round(time.monotonic() - t0, 1)}
     if onnx is not None:
         result["runtime"] = "onnxruntime"
+    if keep_rows:
+        result["rows"] = rows
     return result
