@@ -22,7 +22,7 @@ from pathlib import Path
 
 from piratenav.pipes.network import atomic_write_text
 from piratenav.pipes.presets import preset
-from piratenav.robot.scripted import run_scripted
+from piratenav.control import run_scripted
 
 ROOT = Path(__file__).resolve().parent.parent
 #: case name -> (preset, rotation, goal)
@@ -87,7 +87,7 @@ def write_markdown(data: dict[str, object], path: Path) -> None:
     lines = [
         "# Scripted controller: success per preset",
         "",
-        "The operator's manual moves (thesis §3.5, §4.2) scripted in `piratenav.robot.scripted`,",
+        "The operator's manual moves (thesis §3.5, §4.2) scripted in `piratenav.control`,",
         "from the start port to the far end of the target straight. Random start roll per seed;",
         "even seeds nominal 0.1 m pipe, odd seeds the 1.2× wide pipe",
         "(`reducer`: odd = wide→narrow).",

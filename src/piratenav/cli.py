@@ -211,7 +211,7 @@ def _cmd_scripted(args: argparse.Namespace) -> int:
     from piratenav.pipes.goals import parse_goal
     from piratenav.pipes.network import PipeNetwork
     from piratenav.pipes.presets import preset
-    from piratenav.robot.scripted import run_scripted
+    from piratenav.control import run_scripted
 
     goal = parse_goal(args.goal) if args.goal is not None else None
     if args.video is not None:

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from piratenav.control import ScriptedController
 from piratenav.errors import InputError
 from piratenav.hierarchy import (
     LearnedClampDrive,
@@ -21,7 +22,7 @@ from piratenav.hierarchy import (
 )
 from piratenav.pipes.goals import DIRECTIONS, resolve_goal
 from piratenav.pipes.presets import preset
-from piratenav.robot.scripted import ScriptedController, plan_scripted_route, route_line
+from piratenav.pipes.route import plan_scripted_route, route_line
 from piratenav.sim.world import build_world
 
 

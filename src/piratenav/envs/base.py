@@ -1,7 +1,8 @@
 """The shared machinery of the sub-policy environments: tasks, observations, the env loop.
 
 A :class:`Task` is a sub-policy's view of a *running* simulation, separate from the episode
-machinery so a frozen sub-policy can act inside another env (the top level of a later issue)::
+machinery so a frozen sub-policy can act on another running simulation (as the options of
+:mod:`piratenav.hierarchy` do)::
 
     task = EnterTurnTask(EnterTurnConfig(goal="binary"))
     task.attach(world, sensors, task.goal_for(world.network, bend, goal="left"))
@@ -49,7 +50,7 @@ from piratenav.pipes.network import PipeNetwork
 from piratenav.robot import names as N
 from piratenav.sim.camera import CameraConfig
 from piratenav.sim.sensors import SensorReading, Sensors, euler_xyz
-from piratenav.sim.world import TIMESTEP, World, build_world
+from piratenav.sim.world import ROBOT_PARAMETERS, TIMESTEP, WindowConfig, World, build_world
 
 CfgT = TypeVar("CfgT", bound=EnvConfig)
 GoalT = TypeVar("GoalT")
@@ -294,19 +295,21 @@ class _Slot:
     nominal: dict[str, np.ndarray]
 
 
-_NOMINAL = ("geom_friction", "body_mass", "body_inertia", "actuator_gainprm", "actuator_biasprm")
-
-
-def _make_slot(network: PipeNetwork) -> _Slot:
-    world = build_world(network)
+def _make_slot(network: PipeNetwork, window: WindowConfig | None) -> _Slot:
+    world = build_world(network, window=window)
     sensors = Sensors(world, CameraConfig())
-    nominal = {k: getattr(world.model, k).copy() for k in _NOMINAL}
+    m = world.model
+    # the robot's geoms only: a windowed rebuild changes the number of pipe geoms
+    nominal = {"geom_friction": m.geom_friction[world.robot_geoms].copy(),
+               **{k: getattr(m, k).copy() for k in ROBOT_PARAMETERS}}
     return _Slot(network, world, sensors, nominal)
 
 
 def _restore(slot: _Slot) -> None:
-    for k, v in slot.nominal.items():
-        getattr(slot.world.model, k)[:] = v
+    m = slot.world.model
+    m.geom_friction[slot.world.robot_geoms] = slot.nominal["geom_friction"]
+    for k in ROBOT_PARAMETERS:
+        getattr(m, k)[:] = slot.nominal[k]
 
 
 def _randomize(slot: _Slot, config: EnvConfig, rng: np.random.Generator) -> dict[str, float]:
@@ -317,7 +320,7 @@ def _randomize(slot: _Slot, config: EnvConfig, rng: np.random.Generator) -> dict
     w = slot.world
     geoms = w.robot_geoms
     f = rng.uniform(1.0 - r.friction, 1.0 + r.friction)
-    m.geom_friction[geoms, 0] = slot.nominal["geom_friction"][geoms, 0] * f
+    m.geom_friction[geoms, 0] = slot.nominal["geom_friction"][:, 0] * f
     bodies = np.array([w.bodies[n] for n in N.SECTIONS + N.WHEELS])
     mass = rng.uniform(1.0 - r.mass, 1.0 + r.mass, len(bodies))
     m.body_mass[bodies] = slot.nominal["body_mass"][bodies] * mass
@@ -345,16 +348,22 @@ class PirateEnv(gym.Env[dict[str, np.ndarray], np.ndarray], Generic[CfgT]):
     """A :class:`Task` in a Gymnasium env over scenarios drawn per episode (see module doc).
 
     Keyword arguments are the fields of the task's config (``config_type``); an unknown one or
-    a bad value raises :class:`~piratenav.errors.InputError`.
+    a bad value raises :class:`~piratenav.errors.InputError`. ``window`` simulates only the pipe
+    near the robot (:class:`~piratenav.sim.world.WindowConfig`; for long networks, default off:
+    the whole network); domain randomisation survives its rebuilds.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
     config_type: ClassVar[type[EnvConfig]]
     task_type: ClassVar[type[Task[Any, Any]]]
 
-    def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
+    def __init__(self, render_mode: str | None = None, window: WindowConfig | None = None,
+                 **kwargs: Any) -> None:
         if render_mode not in (None, "rgb_array"):
             raise InputError("render_mode", f"must be None or 'rgb_array', got {render_mode!r}")
+        if window is not None and not isinstance(window, WindowConfig):
+            raise InputError("window", f"must be a WindowConfig or None, got {window!r}")
+        self.window = window
         self.config: CfgT = parse_config(self.config_type, kwargs)  # type: ignore[assignment]
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": round(1.0 / (self.config.substeps * TIMESTEP))}
@@ -393,12 +402,19 @@ class PirateEnv(gym.Env[dict[str, np.ndarray], np.ndarray], Generic[CfgT]):
     def network(self) -> PipeNetwork:
         return self.world.network
 
+    @property
+    def episode(self) -> Episode:
+        """The scenario drawn at the last :meth:`reset` (start and goal)."""
+        if self._episode is None:
+            raise RuntimeError("call reset() first")
+        return self._episode
+
     def _slot_for(self, spec: NetworkSpec) -> _Slot:
         slot = self._cache.get(spec)
         if slot is not None:
             self._cache.move_to_end(spec)
             return slot
-        slot = _make_slot(build_network(spec))
+        slot = _make_slot(build_network(spec), self.window)
         if self.config.world_cache > 0:
             self._cache[spec] = slot
             while len(self._cache) > self.config.world_cache:
@@ -442,8 +458,7 @@ class PirateEnv(gym.Env[dict[str, np.ndarray], np.ndarray], Generic[CfgT]):
         if self._slot is None:
             raise RuntimeError("call reset() before step()")
         self.task.apply(action)
-        w = self._slot.world
-        mujoco.mj_step(w.model, w.data, nstep=self.config.substeps)
+        self._slot.world.step(n=self.config.substeps)
         self._steps += 1
         self._reading = self._slot.sensors.read()
         ev = self.task.evaluate(self._reading)

@@ -4,15 +4,16 @@ An :class:`Option` is one sub-policy seen from the top level: an *initiation con
 (:meth:`Option.can_start`), a run to its *termination condition* (:meth:`Option.run`, which
 returns an :class:`Outcome`), and the subgoal it is given (feudal learning, §2.5.1: the manager
 sets the goal, the worker reaches it). Options act on one running simulation through an
-:class:`OptionContext` — the :class:`~piratenav.robot.scripted.ScriptedController` that owns the
-world's bookkeeping (route progress, falls, wrong branches, time limit, video frames) and the
+:class:`OptionContext` — the :class:`~piratenav.control.ScriptedController` on the world, its
+:class:`~piratenav.control.EpisodeMonitor` (route progress, falls, wrong branches, time limit,
+video frames; every option steps the physics through it) and the
 :class:`~piratenav.sim.sensors.Sensors` a learned option observes with.
 
 Options of fig. 4.1 (``clamp_drive``, ``rotate`` with the roll as subgoal, ``turn`` — enter turn
 and back turn in one — with the binary or Table 4.1 direction subgoal of §4.3.3):
 
 ========== ======================================== =============================================
-option     learned (when its policy ships)           scripted (:mod:`piratenav.robot.scripted`)
+option     learned (when its policy ships)           scripted (:mod:`piratenav.control`)
 ========== ======================================== =============================================
 clamp      :class:`LearnedClampDrive`: the shipped   :class:`ScriptedDrive`: ``drive_to``
 drive      ClampDrive-v0 policy acting through the   the stop point
@@ -36,12 +37,17 @@ from typing import Any, Callable, Literal
 
 import numpy as np
 
+from piratenav.control import EpisodeMonitor, ScriptedController
 from piratenav.errors import InputError
 from piratenav.pipes.goals import Goal, resolve_goal
-from piratenav.robot.scripted import Bend, ScriptedController
+from piratenav.pipes.route import Bend
 from piratenav.sim.sensors import Sensors
+from piratenav.tasks import task
 
 Source = Literal["learned", "scripted"]
+_DRIVE, _ROTATE = task("clamp-drive"), task("rotate")
+#: The tasks whose policies a learned turn needs.
+_TURNS = (task("enter-turn").agent, task("back-turn").agent)
 
 
 @dataclass
@@ -56,6 +62,11 @@ class OptionContext:
     @property
     def world(self) -> Any:
         return self.ctl.world
+
+    @property
+    def monitor(self) -> EpisodeMonitor:
+        """The run's bookkeeper; an option that writes ``ctrl`` itself steps through it."""
+        return self.ctl.monitor
 
     def get_sensors(self) -> Sensors:
         """The sensors a learned option observes with (made on first use: the 64×64 depth
@@ -114,7 +125,7 @@ class Option(ABC):
     @abstractmethod
     def run(self, ctx: OptionContext, situation: Situation) -> Outcome:
         """Act until the termination condition; may raise
-        :data:`~piratenav.robot.scripted.RunStopped` (the whole run ends)."""
+        :class:`~piratenav.control.RunStopped` (the whole run ends)."""
 
 
 # ---- scripted options -----------------------------------------------------------------------
@@ -124,7 +135,7 @@ class ScriptedDrive(Option):
     """Clamp drive by the operator's move: ``drive_to`` the stop point (forced clamp, slowing
     for the last ``slow_distance``); ends there (jammed after ``jam_time`` stalled)."""
 
-    name = "clamp_drive"
+    name = _DRIVE.option
     source: Source = "scripted"
 
     def run(self, ctx: OptionContext, situation: Situation) -> Outcome:
@@ -137,7 +148,7 @@ class ScriptedDrive(Option):
 class ScriptedRotate(Option):
     """Rotate (§4.2) by the clamp-swap-roll moves to the subgoal roll; ends within 5°."""
 
-    name = "rotate"
+    name = _ROTATE.option
     source: Source = "scripted"
 
     def run(self, ctx: OptionContext, situation: Situation) -> Outcome:
@@ -205,9 +216,9 @@ class LearnedClampDrive(Option):
     own failure (left the network, unstable).
     """
 
-    name = "clamp_drive"
+    name = _DRIVE.option
     source: Source = "learned"
-    agent = "clamp-drive"
+    agent = _DRIVE.agent
 
     def __init__(self, policy: str | Path | None = None, *, deterministic: bool = False,
                  min_run: float = 0.05, end_slack: float = 0.04, stall_time: float = 6.0,
@@ -289,7 +300,7 @@ class LearnedClampDrive(Option):
         while True:
             task.apply(self.act(task.observe(reading), ctx.rng))
             for _ in range(every):
-                ctl.tick(apply=False)
+                ctx.monitor.step()
             steps += 1
             reading = sensors.read()
             ev = task.evaluate(reading)
@@ -321,11 +332,13 @@ class OptionSpec:
     learned: Callable[[dict[str, Path | None]], Option] | None = None
 
 
+#: The options by name: ``clamp_drive`` and ``rotate`` are tasks' options (their rows of
+#: :data:`piratenav.tasks.TASKS`); ``turn`` joins the enter-turn and back-turn tasks.
 OPTIONS: dict[str, OptionSpec] = {
-    "clamp_drive": OptionSpec("clamp_drive", ScriptedDrive, ("clamp-drive",),
-                              lambda paths: LearnedClampDrive(paths.get("clamp-drive"))),
-    "rotate": OptionSpec("rotate", ScriptedRotate, ("rotate",), None),
-    "turn": OptionSpec("turn", ScriptedTurn, ("enter-turn", "back-turn"), None),
+    _DRIVE.option: OptionSpec(_DRIVE.option, ScriptedDrive, (_DRIVE.agent,),
+                              lambda paths: LearnedClampDrive(paths.get(_DRIVE.agent))),
+    _ROTATE.option: OptionSpec(_ROTATE.option, ScriptedRotate, (_ROTATE.agent,), None),
+    ScriptedTurn.name: OptionSpec(ScriptedTurn.name, ScriptedTurn, _TURNS, None),
 }
 
 

@@ -24,11 +24,20 @@ aligned robot.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from piratenav.control import (
+    FrameCallback,
+    RunResult,
+    RunStopped,
+    ScriptedConfig,
+    ScriptedController,
+    check_run_options,
+    start_run,
+)
 from piratenav.errors import InputError
 from piratenav.hierarchy.options import (
     Option,
@@ -40,17 +49,10 @@ from piratenav.hierarchy.options import (
 )
 from piratenav.pipes.goals import Goal, goal_of_outlet, resolve_goal
 from piratenav.pipes.network import PipeNetwork
+from piratenav.pipes.route import Bend, plan_scripted_route
+from piratenav.robot import names as N
 from piratenav.robot.model import RobotConfig
-from piratenav.robot.scripted import (
-    Bend,
-    FrameCallback,
-    RunStopped,
-    ScriptedConfig,
-    ScriptedController,
-    check_run_options,
-    plan_scripted_route,
-    start_run,
-)
+from piratenav.sim.world import WindowConfig
 
 
 @dataclass
@@ -81,26 +83,15 @@ class OptionRun:
                             else self.subgoal), "fallback": self.fallback}
 
 
-@dataclass
-class HierarchyResult:
+@dataclass(kw_only=True)
+class HierarchyResult(RunResult):
     """What a traversal by the top level did (see :func:`run_hierarchy`)."""
 
-    success: bool
-    reason: str
-    sim_time: float
-    distance: float
-    elements_visited: list[int]
-    route: list[int]
-    target: int
-    start_roll: float
-    seed: int
     log: list[OptionRun]
     fallbacks: int
     #: The option chosen for each name (``clamp_drive(learned)`` ...) and why.
     registry: dict[str, str]
     why: dict[str, str]
-    wall_time: float = 0.0
-    problems: list[str] = field(default_factory=list)
 
     def options(self) -> dict[str, dict[str, float]]:
         """Per option label: invocations, simulated seconds, metres driven, control steps."""
@@ -123,16 +114,9 @@ class HierarchyResult:
         return float(sum(r.distance for r in self.log if r.option.endswith("(learned)")))
 
     def to_dict(self) -> dict[str, Any]:
-        return {
-            "success": self.success, "reason": self.reason,
-            "sim_time": round(self.sim_time, 3), "distance": round(self.distance, 4),
-            "elements_visited": self.elements_visited, "route": self.route,
-            "target": self.target, "start_roll": round(self.start_roll, 4), "seed": self.seed,
-            "options": self.options(), "fallbacks": self.fallbacks,
-            "learned_distance": round(self.learned_distance, 3),
-            "registry": self.registry, "log": [r.to_dict() for r in self.log],
-            "wall_time": round(self.wall_time, 2), "problems": self.problems[:5],
-        }
+        return {**super().to_dict(), "options": self.options(), "fallbacks": self.fallbacks,
+                "learned_distance": round(self.learned_distance, 3),
+                "registry": self.registry, "log": [r.to_dict() for r in self.log]}
 
 
 def subgoal_of(network: PipeNetwork, bend: Bend) -> Goal | None:
@@ -198,7 +182,7 @@ class TopLevel:
         one roll for both). Recorded as ``take_over(scripted)``."""
         ctl = self.ctl
         t0, s0, element, ticks = ctl.time, ctl.tip_s, self._element_at_tip(), ctl.ticks
-        q_roll = float(ctl.q()[2])
+        q_roll = float(ctl.q()[N.ROLL_INDEX])
         try:
             ctl.sync_from_world()
             ctl.clamp("both")
@@ -262,32 +246,32 @@ def run_hierarchy(network: PipeNetwork, *, target: int | None = None, seed: int 
                   registry: Registry | None = None, max_sim_time: float | None = None,
                   on_frame: FrameCallback | None = None, frame_every: int = 4,
                   config: ScriptedConfig | None = None, robot: RobotConfig | None = None,
-                  start_roll: float | None = None) -> HierarchyResult:
+                  start_roll: float | None = None, window: WindowConfig | None = None
+                  ) -> HierarchyResult:
     """Traverse ``network`` from its start port to the far end of ``target`` (default: the last
     straight added, §5.2) with the top level over the options of ``registry`` (default
     :func:`~piratenav.hierarchy.options.build_registry`: the shipped policies where an adapter
     exists, the scripted moves elsewhere).
 
-    ``seed`` draws the start roll exactly as :func:`~piratenav.robot.scripted.run_scripted`
+    ``seed`` draws the start roll exactly as :func:`~piratenav.control.run_scripted`
     does (same seed, same start), then the generator of the learned options' action noise.
     ``max_sim_time`` defaults to 60 s plus 60 s per bend; ``on_frame(world)`` runs every
-    ``frame_every`` control steps of 0.01 s.
+    ``frame_every`` control steps of 0.01 s. ``window``: simulate only the pipe near the
+    robot (long networks; default: the whole network).
     """
     t_wall = time.perf_counter()
     check_run_options(frame_every, max_sim_time)
     registry = registry or build_registry()
     order, tgt, _ = plan_scripted_route(network, target=target)
     ctl, roll, rng = start_run(network, order, seed, start_roll, robot, config, max_sim_time,
-                               on_frame, frame_every)
+                               on_frame, frame_every, window)
     noise = np.random.default_rng(int(rng.integers(2**63)))
-    world = ctl.world
     top = TopLevel(OptionContext(ctl, noise), registry)
     reason = top.run()
     return HierarchyResult(
         success=reason == "reached target", reason=reason, sim_time=ctl.time,
-        distance=max(0.0, ctl.tip_s - ctl.start_tip_s), elements_visited=list(ctl.visited),
+        distance=ctl.monitor.distance, elements_visited=list(ctl.monitor.visited),
         route=order, target=tgt, start_roll=roll, seed=int(seed), log=top.log,
         fallbacks=top.fallbacks, registry=registry.describe(), why=dict(registry.why),
-        wall_time=time.perf_counter() - t_wall,
-        problems=ctl.problems[:5] + [f"warning {k} x{v}" for k, v in world.warnings().items()],
+        wall_time=time.perf_counter() - t_wall, problems=ctl.monitor.all_problems(),
     )

@@ -47,6 +47,19 @@ WHEEL_MOTORS: tuple[str, ...] = tuple(f"{w}_motor" for w in WHEELS)
 #: Actuators in ctrl order: six servos, six wheel motors, then the two apex velocity actuators.
 ACTUATORS: tuple[str, ...] = SERVOS + WHEEL_MOTORS + CLAMP_VELOCITY
 
+#: The ``ctrl`` layout (slices of :data:`ACTUATORS`): servo targets of :data:`JOINTS` (rad),
+#: wheel speeds back → front (rad/s), apex velocities (rad/s; used only in velocity mode).
+SERVO_CTRL = slice(0, len(SERVOS))
+WHEEL_CTRL = slice(SERVO_CTRL.stop, SERVO_CTRL.stop + len(WHEEL_MOTORS))
+APEX_CTRL = slice(WHEEL_CTRL.stop, WHEEL_CTRL.stop + len(CLAMP_VELOCITY))
+#: ctrl index of each apex joint's velocity actuator.
+APEX_VELOCITY_CTRL: dict[str, int] = {j: APEX_CTRL.start + k for k, j in enumerate(APEX_JOINTS)}
+#: Positions in :data:`JOINTS` (and in the servo part of ``ctrl``).
+JOINT_INDEX: dict[str, int] = {j: k for k, j in enumerate(JOINTS)}
+ROLL_INDEX = JOINT_INDEX[ROLL]
+BACK_JOINT_INDICES: tuple[int, ...] = (JOINT_INDEX[BEND_1], JOINT_INDEX[BEND_2])
+FRONT_JOINT_INDICES: tuple[int, ...] = tuple(JOINT_INDEX[j] for j in (BEND_3, BEND_4, BEND_5))
+
 #: Actuator groups (bits of ``opt.disableactuator``): 0 = always on; per apex one group for its
 #: servo and one for its velocity actuator.
 GROUP_ALWAYS = 0

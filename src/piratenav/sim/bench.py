@@ -1,7 +1,8 @@
 """The simulator's speed figures (``piratenav bench``), measured on one core.
 
-* ``physics_steps_per_s``: raw ``mj_step`` on an episode's model of a random network, timed
-  call by call inside the control loop below (so both figures come from the same drive);
+* ``physics_steps_per_s``: raw physics steps (:meth:`~piratenav.sim.world.World.physics`) on an
+  episode's model of a random network, timed call by call inside the control loop below (so
+  both figures come from the same drive);
 * ``physics_steps_per_control_step``: physics steps in one 20 Hz control step;
 * ``control_steps_per_s``: control steps including the camera image and every sensor;
 * ``control_overhead``: cost of a control step (physics, window upkeep, every sensor and the
@@ -16,7 +17,6 @@ import platform
 import time
 from typing import Any
 
-import mujoco
 import numpy as np
 
 from piratenav.pipes.config import NetworkConfig
@@ -85,7 +85,7 @@ def run_benchmark(segments: int = 10, seed: int = 0, control_steps: int = 400, b
 
 
 def _drive(net: Any, window: WindowConfig | None, control_steps: int) -> dict[str, Any]:
-    """One drive, timed twice over: the ``mj_step`` calls alone, and the whole control step
+    """One drive, timed twice over: the raw physics steps alone, and the whole control step
     (physics, window upkeep, every sensor and the camera)."""
     world = build_world(net, window=window)
     sensors = Sensors(world)
@@ -96,7 +96,7 @@ def _drive(net: Any, window: WindowConfig | None, control_steps: int) -> dict[st
     t0 = time.perf_counter()
     for _ in range(control_steps):
         t1 = time.perf_counter()
-        mujoco.mj_step(world.model, world.data, nstep=per_control)
+        world.physics(per_control)
         physics_s += time.perf_counter() - t1
         if world.window is not None:
             world.follow_robot()

@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Literal, Sequence
+from typing import Any, Iterator, Literal, Sequence
 
 import mujoco
 import numpy as np
@@ -239,12 +239,20 @@ class World:
 
     # ---- stepping --------------------------------------------------------------------------
     def step(self, ctrl: np.ndarray | Sequence[float] | None = None, n: int = 1) -> None:
-        """Set ``ctrl`` (14,) if given (MuJoCo clips it to each ctrlrange); step ``n`` times."""
+        """Set ``ctrl`` (14,) if given (MuJoCo clips it to each ctrlrange); step ``n`` times,
+        then move the window along with the robot (when windowed). Every physics step of the
+        project goes through here (or :meth:`physics` when the window is kept by hand)."""
         if ctrl is not None:
             self.data.ctrl[:] = ctrl
-        mujoco.mj_step(self.model, self.data, nstep=n)
+        self.physics(n)
         if self.window is not None:
             self.follow_robot()
+
+    def physics(self, n: int = 1) -> None:
+        """``n`` raw physics steps of the current model, leaving the window where it is (the
+        bench times these alone; call :meth:`follow_robot` after)."""
+        if n > 0:
+            mujoco.mj_step(self.model, self.data, nstep=n)
 
     def follow_robot(self) -> bool:
         """Rebuild the windowed model around the robot when it has moved far enough (see
@@ -258,13 +266,17 @@ class World:
 
     def rebuild(self, centre: np.ndarray | None = None) -> None:
         """Compile the model again (around ``centre`` when windowed) and carry the whole state
-        over: time, qpos, qvel, actuator activations, controls, warm start, actuator modes."""
+        over: time, qpos, qvel, actuator activations, controls, warm start, actuator modes, and
+        the robot's parameters a run may have changed (friction, masses, inertias, actuator
+        gains: domain randomisation)."""
         old_m, old_d = self.model, self.data
         if centre is None:
             centre = old_d.site_xpos[self.sites[N.MIDDLE_SITE]].copy()
         root = old_d.qpos[:7].copy()
         model, data, first, elements, _ = _compile(self.network, self.robot, self.geometry,
                                                    old_m.opt.timestep, root, self.window, centre)
+        robot_geoms = _robot_geoms(model)
+        _carry_robot_parameters(old_m, self.robot_geoms, model, robot_geoms, data)
         data.time = old_d.time
         data.qpos[:] = old_d.qpos
         data.qvel[:] = old_d.qvel
@@ -275,7 +287,7 @@ class World:
         self.model, self.data = model, data
         self.pipe_geom_start, self.pipe_elements = first, np.asarray(elements)
         self.geoms = {n: model.geom(n).id for n in N.SECTIONS + N.WHEELS}
-        self.robot_geoms = _robot_geoms(model)
+        self.robot_geoms = robot_geoms
         self.window_centre = centre
         self.generation += 1
         for hook in self.on_rebuild:
@@ -289,11 +301,11 @@ class World:
             for j, v in targets.items():
                 self.data.ctrl[self.actuators[f"{j}_servo"]] = v
         else:
-            self.data.ctrl[0:6] = targets
+            self.data.ctrl[N.SERVO_CTRL] = targets
 
     def set_wheel_speeds(self, speeds: float | Sequence[float]) -> None:
         """Wheel speeds (rad/s): one for all six, or six values back → front."""
-        self.data.ctrl[6:12] = speeds
+        self.data.ctrl[N.WHEEL_CTRL] = speeds
 
     def set_clamp_mode(self, joint: str = N.CLAMP_JOINT,
                        mode: Literal["position", "velocity"] = "velocity") -> None:
@@ -318,7 +330,7 @@ class World:
         """Servo targets (6,) that clamp ``half`` in a straight pipe of ``diameter`` (default:
         where the robot was placed); the other half keeps its current targets."""
         targets = clamp_targets(self.robot, diameter or self.diameter, half)
-        out = self.data.ctrl[0:6].copy()
+        out = self.data.ctrl[N.SERVO_CTRL].copy()
         keep = {"back": (N.BEND_1, N.BEND_2), "front": (N.BEND_3, N.BEND_4, N.BEND_5)}
         names = N.JOINTS if half == "both" else keep[half]
         for k, j in enumerate(N.JOINTS):
@@ -331,13 +343,13 @@ class World:
         """Ramp the servo targets to :meth:`clamp_targets` over ``duration`` (default
         ``robot.clamp_ramp``), stepping the simulation, then hold ``settle`` seconds."""
         goal = self.clamp_targets(half, diameter)
-        begin = self.data.ctrl[0:6].copy()
+        begin = self.data.ctrl[N.SERVO_CTRL].copy()
         dt = self.model.opt.timestep
         steps = max(1, int(round((self.robot.clamp_ramp if duration is None else duration) / dt)))
         for i in range(1, steps + 1):
-            self.data.ctrl[0:6] = begin + (goal - begin) * (i / steps)
-            mujoco.mj_step(self.model, self.data)
-        mujoco.mj_step(self.model, self.data, nstep=max(0, int(round(settle / dt))))
+            self.data.ctrl[N.SERVO_CTRL] = begin + (goal - begin) * (i / steps)
+            self.step()
+        self.step(n=int(round(settle / dt)))
 
     def clamping_distance(self, half: Literal["back", "front"] = "back") -> float:
         """§4.2: ‖p0 − p2‖ (back) or ‖p3 − p5‖ (front); the smaller, the tighter the
@@ -365,18 +377,22 @@ class World:
         mat = self.data.cam_xmat[cam].reshape(3, 3)
         return self.data.cam_xpos[cam].copy(), -mat[:, 2].copy(), mat[:, 1].copy()
 
-    def wheel_contact_forces(self) -> np.ndarray:
-        """Total normal force (N) of each wheel's contacts with the pipe (6,)."""
-        out = np.zeros(6)
+    def _wheel_contacts(self) -> Iterator[tuple[int, Any, int]]:
+        """(contact index, contact, wheel 0–5) of every contact of a wheel."""
         wheel_index = {int(g): k for k, g in enumerate(self.wheel_geoms)}
-        f6 = np.zeros(6)
         d = self.data
         for i in range(d.ncon):
             c = d.contact[i]
             k = wheel_index.get(int(c.geom1), wheel_index.get(int(c.geom2)))
-            if k is None:
-                continue
-            mujoco.mj_contactForce(self.model, d, i, f6)
+            if k is not None:
+                yield i, c, k
+
+    def wheel_contact_forces(self) -> np.ndarray:
+        """Total normal force (N) of each wheel's contacts with the pipe (6,)."""
+        out = np.zeros(6)
+        f6 = np.zeros(6)
+        for i, _, k in self._wheel_contacts():
+            mujoco.mj_contactForce(self.model, self.data, i, f6)
             out[k] += f6[0]
         return out
 
@@ -384,13 +400,8 @@ class World:
         """For each wheel in contact, the sign of its contact's offset along the robot's local
         z at that wheel (−1 wall A, +1 wall B, 0 no contact) (6,)."""
         out = np.zeros(6)
-        wheel_index = {int(g): k for k, g in enumerate(self.wheel_geoms)}
         d = self.data
-        for i in range(d.ncon):
-            c = d.contact[i]
-            k = wheel_index.get(int(c.geom1), wheel_index.get(int(c.geom2)))
-            if k is None:
-                continue
+        for _, c, k in self._wheel_contacts():
             body = self.wheel_bodies[k]
             section = self.model.body_parentid[body]  # the wheel itself spins about y
             z = d.xmat[section].reshape(3, 3)[:, 2]
@@ -423,7 +434,7 @@ def _apply_placement(world: World, clamp: bool) -> None:
         d.qpos[m.jnt_qposadr[world.joints[j]]] = p.joints[j]
         d.ctrl[k] = p.joints[j]
     if clamp and world.posture == "fit":
-        d.ctrl[0:6] = world.clamp_targets("both")
+        d.ctrl[N.SERVO_CTRL] = world.clamp_targets("both")
     mujoco.mj_forward(m, d)
 
 
@@ -477,6 +488,25 @@ def build_world(network: PipeNetwork, robot: RobotConfig | None = None, *, start
     timings["build_ms"] = 1e3 * (t5 - t0)
     world.timings = timings
     return world
+
+
+#: Robot parameters a run may change after the build (domain randomisation writes these).
+ROBOT_PARAMETERS = ("body_mass", "body_inertia", "actuator_gainprm", "actuator_biasprm")
+
+
+def _carry_robot_parameters(old: mujoco.MjModel, old_geoms: np.ndarray, new: mujoco.MjModel,
+                            new_geoms: np.ndarray, data: mujoco.MjData) -> None:
+    """Copy the robot's geom friction and :data:`ROBOT_PARAMETERS` from ``old`` to ``new`` (a
+    rebuild of the same robot: bodies and actuators keep their ids, the robot's geoms shift with
+    the number of pipe boxes before them); recompute the derived constants when any changed
+    (``mj_setConst`` uses ``data`` as scratch: call before the state is copied in)."""
+    changed = not np.array_equal(new.geom_friction[new_geoms], old.geom_friction[old_geoms])
+    new.geom_friction[new_geoms] = old.geom_friction[old_geoms]
+    for name in ROBOT_PARAMETERS:
+        changed |= not np.array_equal(getattr(new, name), getattr(old, name))
+        getattr(new, name)[:] = getattr(old, name)
+    if changed:
+        mujoco.mj_setConst(new, data)
 
 
 def _robot_geoms(model: mujoco.MjModel) -> np.ndarray:

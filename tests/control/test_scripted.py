@@ -12,18 +12,15 @@ from piratenav.errors import InputError
 from piratenav.pipes.presets import preset
 from piratenav.robot import RobotConfig, clamp_pose
 from piratenav.robot import names as N
-from piratenav.robot.scripted import (
+from piratenav.control import (
     ScriptedConfig,
     ScriptedController,
-    Polyline,
-    plan_scripted_route,
     posture,
-    roll_angle,
-    roll_of,
-    route_line,
     run_scripted,
     turn_path,
 )
+from piratenav.control.moves import roll_angle, roll_of
+from piratenav.pipes.route import Polyline, plan_scripted_route, route_line
 from piratenav.sim import build_world, health_check
 
 
