@@ -1,5 +1,5 @@
-"""The scripted baseline controller (thesis §3.5's manual moves, §4.2's roll): geometry helpers,
-route/goal handling, and short end-to-end runs."""
+"""The scripted baseline controller (thesis §3.5's manual moves, §4.2's roll): postures, the
+turn path, the controller's roll, bad input, and short end-to-end runs."""
 
 from __future__ import annotations
 
@@ -19,8 +19,7 @@ from piratenav.control import (
     run_scripted,
     turn_path,
 )
-from piratenav.control.moves import roll_angle, roll_of
-from piratenav.pipes.route import Polyline, plan_scripted_route, route_line
+from piratenav.pipes.route import plan_scripted_route, roll_angle, route_line
 from piratenav.sim import build_world, health_check
 
 
@@ -49,33 +48,14 @@ def test_turn_path_runs_along_the_outer_wall_then_the_exit_axis() -> None:
     assert np.min(np.linalg.norm(path.points - q, axis=1)) < 1e-3
 
 
-def test_polyline_projection_respects_its_window() -> None:
-    line = Polyline(np.stack([np.linspace(0, 1, 101), np.zeros(101)], axis=1))
-    assert line.project(np.array([0.5, 0.3])) == pytest.approx(0.5)
-    assert line.project(np.array([0.5, 0.0]), lo=0.7, hi=0.9) == pytest.approx(0.7)
-
-
 @pytest.mark.parametrize("roll", [0.0, 1.0, -2.5])
-def test_roll_angle_matches_the_placement_convention(roll: float) -> None:
-    world = build_world(preset("straight"), roll=roll)
-    y = world.data.xmat[world.bodies[N.SECTIONS[2]]].reshape(3, 3)[:, 1]
-    assert roll_angle(world.placement.axis, y) == pytest.approx(roll, abs=1e-6)
-    assert roll_of(world.placement.axis, world.placement.up) == pytest.approx(roll, abs=1e-9)
-
-
-def test_goals_pick_the_outlet_and_the_last_straight_down_it() -> None:
-    net = preset("tee-horizontal")
-    left = plan_scripted_route(net, "left")
-    right = plan_scripted_route(net, "right")
-    assert left[2] == {4: 1} and right[2] == {4: 0}
-    assert left[1] == 12 and right[1] == 8
-    assert left[0][-1] == 12 and 4 in left[0]
-    # the natural route of the longitudinal tee is its branch
-    order, target, outlets = plan_scripted_route(preset("tee-longitudinal"))
-    assert outlets == {4: 2} and target == preset("tee-longitudinal").last_straight
-    line = route_line(net, left[0])
-    assert [b.element for b in line.bends] == [4]
-    assert line.line.length == pytest.approx(4 * 0.15 + 0.15 + 0.15 + 4 * 0.15, abs=0.01)
+def test_the_controllers_roll_matches_the_placement_convention(roll: float) -> None:
+    net = preset("straight")
+    world = build_world(net, roll=roll)
+    ctl = ScriptedController(world, route_line(net, plan_scripted_route(net)[0]))
+    assert ctl.roll("back") == pytest.approx(roll, abs=1e-6)
+    assert ctl.roll("front") == pytest.approx(roll, abs=1e-6)
+    assert roll_angle(world.placement.axis, world.placement.up) == pytest.approx(roll, abs=1e-9)
 
 
 @pytest.mark.parametrize("goal", ["up", 4, 7, True, 2.5])

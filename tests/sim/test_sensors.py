@@ -8,21 +8,13 @@ import pytest
 from piratenav.errors import InputError
 from piratenav.pipes.presets import preset
 from piratenav.sim.render import FrameRecorder, check_video_path
-from piratenav.sim.sensors import Sensors, roll_angle
+from piratenav.sim.sensors import Sensors
 from piratenav.sim.world import build_world
 
 
 @pytest.fixture(scope="module")
 def straight_world():
     return build_world(preset("straight"), start=(3, 0.075, 0.6))
-
-
-def test_roll_angle_conventions() -> None:
-    x, y, z = np.eye(3)
-    assert roll_angle(x, z) == pytest.approx(0.0)
-    assert roll_angle(x, -y) == pytest.approx(np.pi / 2)  # +90° about +X takes +Z to −Y
-    assert abs(roll_angle(x, -z)) == pytest.approx(np.pi)
-    assert roll_angle(z, x) == pytest.approx(0.0)  # vertical pipe: reference is +X
 
 
 def test_reading_in_a_straight(straight_world) -> None:

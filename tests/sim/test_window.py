@@ -83,3 +83,56 @@ def test_reset_moves_the_window() -> None:
 def test_bad_window() -> None:
     with pytest.raises(InputError, match="window"):
         WindowConfig(radius=0.3, shift=0.5)
+
+
+def test_randomised_robot_parameters_survive_a_rebuild() -> None:
+    """What domain randomisation writes into the model (friction, masses, inertias, actuator
+    gains) is carried into the rebuilt model, with the derived constants recomputed."""
+    import mujoco
+
+    world = build_world(preset("straight", lead_in=3, lead_out=14), window=WindowConfig())
+    m = world.model
+    geoms = world.robot_geoms
+    m.geom_friction[geoms, 0] *= 1.3
+    m.body_mass[1:] *= 0.8
+    m.body_inertia[1:] *= 0.8
+    m.actuator_gainprm[:, 0] *= 1.1
+    m.actuator_biasprm[:, 1:3] *= 1.1
+    mujoco.mj_setConst(m, world.data)  # (it uses the data as scratch: place the robot after)
+    want = {k: getattr(m, k).copy() for k in ("body_mass", "body_inertia", "actuator_gainprm",
+                                              "actuator_biasprm", "body_subtreemass")}
+    friction = m.geom_friction[geoms].copy()
+    pipe_geoms = len(world.pipe_elements)
+    world.reset_robot()  # a windowed reset rebuilds around the placement
+    world.set_wheel_speeds(6.0)
+    for _ in range(200):
+        if world.generation >= 2:
+            break
+        world.step(n=25)
+    assert world.generation >= 2 and len(world.pipe_elements) != pipe_geoms
+    assert np.array_equal(world.model.geom_friction[world.robot_geoms], friction)
+    for k, v in want.items():
+        assert np.array_equal(getattr(world.model, k), v), k
+
+
+def test_a_windowed_env_keeps_its_randomisation_through_rebuilds() -> None:
+    import gymnasium as gym
+
+    import piratenav  # noqa: F401  (registers the ids)
+
+    env = gym.make("piratenav/ClampDrive-v0", randomize=True,
+                   window=WindowConfig(radius=0.5, shift=0.2)).unwrapped
+    _, info = env.reset(seed=3)
+    world = env.world
+    nominal = env._slot.nominal["geom_friction"][:, 0]
+    generation = world.generation
+    world.set_wheel_speeds(6.0)  # the clamp of the reset holds; drive on it
+    for _ in range(200):
+        if world.generation > generation:
+            break
+        world.step(n=env.config.substeps)
+    assert world.generation > generation, "the window moved with the robot"
+    assert np.allclose(world.model.geom_friction[world.robot_geoms, 0],
+                       nominal * info["dr_friction"])
+    with pytest.raises(InputError, match="window"):
+        gym.make("piratenav/ClampDrive-v0", window=0.5)

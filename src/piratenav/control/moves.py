@@ -23,8 +23,7 @@ import numpy as np
 
 from piratenav.control.config import ScriptedConfig
 from piratenav.control.monitor import EpisodeMonitor, FrameCallback
-from piratenav.pipes.elements import reference_perpendicular
-from piratenav.pipes.route import RouteLine
+from piratenav.pipes.route import RouteLine, roll_angle
 from piratenav.robot import names as N
 from piratenav.robot.model import RobotConfig
 from piratenav.sim.world import World
@@ -52,25 +51,6 @@ def posture(config: RobotConfig, e: float, h: float, half: Half, overbend: float
         out[4] = min(inner + outer + overbend, config.bend_range)
         out[5] = -outer
     return out
-
-
-def _wrap(angle: float) -> float:
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
-
-
-def roll_angle(axis: np.ndarray, normal: np.ndarray) -> float:
-    """Roll of a V whose bending plane has unit ``normal`` (its sections' y) in a pipe of travel
-    ``axis``: the angle of its wall-B direction (axis × normal) from the reference perpendicular,
-    about the axis (the convention of :func:`piratenav.sim.world.place_robot`)."""
-    ref = reference_perpendicular(axis)
-    z = np.cross(axis, normal)
-    return math.atan2(float(np.dot(z, np.cross(axis, ref))), float(np.dot(z, ref)))
-
-
-def roll_of(axis: np.ndarray, wall_b: np.ndarray) -> float:
-    """The roll that puts a V's wall-B wheels (its apex) towards ``wall_b``."""
-    ref = reference_perpendicular(axis)
-    return math.atan2(float(np.dot(wall_b, np.cross(axis, ref))), float(np.dot(wall_b, ref)))
 
 
 class MoveController:
@@ -154,7 +134,8 @@ class MoveController:
     def roll(self, half: Literal["back", "front"] = "back") -> float:
         """Roll of a half relative to the pipe (§4.2's θ), from its bending-plane normal."""
         k = 2 if half == "back" else 4
-        return roll_angle(self.pipe_axis(), self.section_axis(k, 1))
+        axis = self.pipe_axis()
+        return roll_angle(axis, np.cross(axis, self.section_axis(k, 1)))
 
     # ---- the control loop ------------------------------------------------------------------
 

@@ -13,7 +13,8 @@ from typing import Callable
 
 import numpy as np
 
-from piratenav.control.moves import MoveController, _wrap, posture
+from piratenav.control.moves import MoveController, posture
+from piratenav.pipes.route import wrap_angle
 from piratenav.robot import names as N
 
 __all__ = ["RollingController"]
@@ -132,8 +133,8 @@ class RollingController(MoveController):
 
     def _roll_ok(self, goal: float) -> bool:
         tol = self.cfg.roll_tolerance
-        return abs(_wrap(goal - self.roll("back"))) <= tol and \
-            abs(_wrap(goal - self.roll("front"))) <= tol
+        return abs(wrap_angle(goal - self.roll("back"))) <= tol and \
+            abs(wrap_angle(goal - self.roll("front"))) <= tol
 
     def roll_to(self, goal: float, attempts: int = 3) -> None:
         """Roll the robot to ``goal`` relative to the pipe (§4.2; within ``roll_tolerance``)."""
@@ -144,7 +145,7 @@ class RollingController(MoveController):
         self.to_centred()
         self.integrate[:] = [False, True, False, True, False, True]
         for _ in range(attempts):
-            err = _wrap(goal - 0.5 * (self.roll("back") + self.roll("front")))
+            err = wrap_angle(goal - 0.5 * (self.roll("back") + self.roll("front")))
             if self._roll_ok(goal):
                 break
             steps = max(1, math.ceil(abs(err) / cfg.roll_step))

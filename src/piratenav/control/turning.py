@@ -16,9 +16,9 @@ from typing import Sequence
 
 import numpy as np
 
-from piratenav.control.moves import _wrap, posture, roll_of
+from piratenav.control.moves import posture
 from piratenav.control.rolling import RollingController
-from piratenav.pipes.route import Bend, Polyline
+from piratenav.pipes.route import Bend, Polyline, bend_roll, wrap_angle
 from piratenav.robot import names as N
 
 __all__ = ["TurningController", "turn_path"]
@@ -43,24 +43,20 @@ class TurningController(RollingController):
     """:class:`~piratenav.control.rolling.RollingController` plus the turns through bends."""
 
     def required_roll(self, bend: Bend) -> float:
-        """The roll a bend asks for. A turn that is steered: the bending plane in the turn's
-        plane with the apex wheels (wall B) on the inner wall (feasibility note: the other way
-        round jams). A smooth corner: its plane, either way up (both pass), the nearer one. A
-        tee passed straight on: the plane across its branch, so no wheel runs over the opening."""
-        axis = bend.t_in
-        if bend.straight_on:
-            branch = self.world.network.elements[bend.element].ports[2].dir
-            return self._nearer(roll_of(axis, np.cross(axis, branch)))
-        inner = roll_of(axis, bend.t_out)
-        if not self.needs_steering(bend) and not self.cfg.corner_apex_inner:
-            return self._nearer(inner)
-        return inner
+        """The roll ``bend`` asks for (:func:`~piratenav.pipes.route.bend_roll`). A steered turn
+        takes it as it is (apex on the inner wall); a smooth corner and a tee passed straight
+        on pass either way up, so they take whichever of θ, θ + π is nearer (unless
+        ``corner_apex_inner``)."""
+        roll = bend_roll(self.world.network, bend.element, bend.t_in, bend.exit)
+        if bend.straight_on or (not self.needs_steering(bend) and not self.cfg.corner_apex_inner):
+            return self._nearer(roll)
+        return roll
 
     def _nearer(self, roll: float) -> float:
         """``roll`` or ``roll + π`` (the same plane upside down), whichever is nearer now."""
         now = self.roll("back")
-        flipped = _wrap(roll + math.pi)
-        return roll if abs(_wrap(roll - now)) <= abs(_wrap(flipped - now)) else flipped
+        flipped = wrap_angle(roll + math.pi)
+        return roll if abs(wrap_angle(roll - now)) <= abs(wrap_angle(flipped - now)) else flipped
 
     def turn_coords(self, bend: Bend, p: np.ndarray) -> np.ndarray:
         r = p - bend.centre
@@ -176,7 +172,7 @@ class TurningController(RollingController):
             p = tc(bend, self.wheel_pos(station))
             nxt = path.chord(p, length, forward=True)
             want = math.atan2(nxt[1] - p[1], nxt[0] - p[0])
-            self.targets[joint] = float(np.clip(_wrap(prev - want), -self.robot.bend_range,
+            self.targets[joint] = float(np.clip(wrap_angle(prev - want), -self.robot.bend_range,
                                                 self.robot.bend_range))
             prev = self.heading(bend, joint + 1)  # section after this joint, true heading
 
@@ -189,12 +185,12 @@ class TurningController(RollingController):
         p3 = tc(bend, self.wheel_pos(3))
         p2 = path.chord(p3, c.middle_length, forward=False)
         psi_mid = math.atan2(p3[1] - p2[1], p3[0] - p2[0])
-        self.targets[3] = float(np.clip(_wrap(psi_mid - self.heading(bend, 4)), -c.bend_range,
+        self.targets[3] = float(np.clip(wrap_angle(psi_mid - self.heading(bend, 4)), -c.bend_range,
                                         c.bend_range))
         # bend_2: q2 = ψ(s1) − ψ(middle); bend_1: q1 = ψ(s0) − ψ(s1)
         for joint, station, front_section in ((1, 2, 2), (0, 1, 1)):
             p = tc(bend, self.wheel_pos(station))
             back = path.chord(p, c.link_length, forward=False)
             psi = math.atan2(p[1] - back[1], p[0] - back[0])
-            self.targets[joint] = float(np.clip(_wrap(psi - self.heading(bend, front_section)),
+            self.targets[joint] = float(np.clip(wrap_angle(psi - self.heading(bend, front_section)),
                                                 -c.bend_range, c.bend_range))

@@ -2,7 +2,8 @@
 
 Every action space is ``Box(−1, 1)`` (what SB3 expects); :class:`ActionMap` scales each component
 to its physical unit and writes the 14 ``ctrl`` values of :class:`~piratenav.sim.world.World`
-(``[0:6]`` servo targets of ``JOINTS``, ``[6:12]`` wheel speeds, ``[12:14]`` apex velocities).
+in the layout of :mod:`piratenav.robot.names` (servo targets of ``JOINTS``, wheel speeds, apex
+velocities).
 
 Drive variants (ClampDrive, EnterTurn, BackTurn), §4.3.2:
 
@@ -37,11 +38,6 @@ from gymnasium import spaces
 from piratenav.robot import names as N
 from piratenav.robot.model import RobotConfig
 from piratenav.sim.world import World
-
-#: ctrl index of each apex joint's velocity actuator.
-APEX_VELOCITY_CTRL = {N.BEND_1: 12, N.BEND_4: 13}
-WHEEL_CTRL = slice(6, 12)
-
 
 def joint_ranges(robot: RobotConfig) -> np.ndarray:
     """Setpoint scale (rad) of each of the six joints: ±bend_range, roll ±π."""
@@ -88,15 +84,15 @@ class ActionMap:
             raise ValueError(f"action must have shape ({self.size},), got {np.shape(action)}")
         robot = world.robot
         ctrl = world.data.ctrl.copy()
-        ctrl[12:14] = 0.0
-        ctrl[WHEEL_CTRL] = 0.0
+        ctrl[N.APEX_CTRL] = 0.0
+        ctrl[N.WHEEL_CTRL] = 0.0
         k = 0
         if self.clamp_joint is not None:
-            ctrl[APEX_VELOCITY_CTRL[self.clamp_joint]] = 0.5 * (a[0] + 1.0) * robot.clamp_max_speed
+            ctrl[N.APEX_VELOCITY_CTRL[self.clamp_joint]] = 0.5 * (a[0] + 1.0) * robot.clamp_max_speed
             k = 1
         ranges = joint_ranges(robot)
         for j in self.servo_joints:
-            i = N.JOINTS.index(j)
+            i = N.JOINT_INDEX[j]
             ctrl[i] = a[k] * ranges[i]
             k += 1
         if self.wheels:
@@ -108,7 +104,7 @@ class ActionMap:
                 v = np.abs(v) if np.count_nonzero(v > 0.0) > len(v) / 2 else -np.abs(v)
             elif self.wheel_rule == "sign":
                 v = np.abs(v) if a[k] >= 0.0 else -np.abs(v)
-            ctrl[6 + np.asarray(self.wheels)] = v
+            ctrl[N.WHEEL_CTRL.start + np.asarray(self.wheels)] = v
         return ctrl
 
 

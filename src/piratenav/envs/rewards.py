@@ -6,15 +6,11 @@ Each returns one named term; a task adds them up, and ``info`` carries every ter
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
+from piratenav.pipes.route import wrap_angle
 
-def wrap_angle(angle: float) -> float:
-    """``angle`` wrapped to (−π, π]."""
-    a = math.remainder(float(angle), 2.0 * math.pi)
-    return math.pi if a == -math.pi else a
+__all__ = ["clamping", "end_reward", "image_spread", "progress", "roll_error", "wrap_angle"]
 
 
 def progress(previous_distance: float, distance: float, weight: float = 1000.0) -> float:

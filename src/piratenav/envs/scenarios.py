@@ -39,6 +39,7 @@ from piratenav.pipes.goals import (
 from piratenav.pipes.network import PipeNetwork
 from piratenav.pipes.planning import first_bend
 from piratenav.pipes.presets import PRESETS, preset
+from piratenav.pipes.route import bend_roll
 from piratenav.robot import names as N
 from piratenav.robot.model import RobotConfig
 from piratenav.sim.world import World
@@ -338,18 +339,9 @@ def apply_start(world: World, start: StraightStart | PathStart) -> None:
 
 
 def turn_roll(network: PipeNetwork, bend: int, port: int) -> float:
-    """The roll (θ of §4.2) that puts the robot's apex wheels towards outlet ``port``: the
-    bending plane in the turn's plane, apex on the inner wall (feasibility note). For a
-    straight-on outlet: the plane across the branch, so no wheel runs over the opening."""
-    from piratenav.sim.sensors import roll_angle
-
-    e = network.elements[bend]
-    axis = travel_in(network, bend)
-    out = e.ports[port].dir
-    if abs(float(np.dot(axis, out))) > 0.5:
-        branch = e.ports[2].dir
-        return roll_angle(axis, np.cross(axis, branch))
-    return roll_angle(axis, out)
+    """The roll (θ of §4.2) that ``bend``, entered from the start's side, asks for to leave by
+    outlet ``port`` (:func:`~piratenav.pipes.route.bend_roll`)."""
+    return bend_roll(network, bend, travel_in(network, bend), port)
 
 
 def straight_before(network: PipeNetwork, bend: int) -> int:

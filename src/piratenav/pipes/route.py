@@ -1,5 +1,13 @@
-"""Route geometry on a known network: a route's centreline, its bends, and the planned route of
-a run (§5.2) — what a controller follows, computed from the network alone.
+"""Route geometry on a known network: a route's centreline, its bends, the planned route of a
+run (§5.2), and the angle conventions of a robot in a pipe — computed from the network alone.
+
+Angles (one definition each, used by the sensors, the tasks and the controllers):
+
+* :func:`wrap_angle` wraps to (−π, π];
+* :func:`roll_angle` is θ of §4.2, the robot's roll about the pipe axis, counted from the pipe's
+  reference perpendicular (:func:`~piratenav.pipes.elements.reference_perpendicular`: up in a
+  horizontal pipe, +X in a vertical one) to the robot's wall-B direction;
+* :func:`bend_roll` is the roll a bend asks for.
 
 :func:`plan_scripted_route` picks the elements in driving order (to a target straight, or down
 the outlet a goal selects at the first bend, §4.3.3); :func:`route_line` samples their
@@ -9,6 +17,7 @@ corner and tee on the way.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Sequence
 
@@ -19,7 +28,50 @@ from piratenav.pipes.goals import DIRECTIONS, Goal, parse_goal, resolve_goal
 from piratenav.pipes.network import PipeNetwork, PortRef
 from piratenav.pipes.planning import first_bend, plan_route
 
-__all__ = ["Bend", "Polyline", "RouteLine", "plan_scripted_route", "route_line"]
+__all__ = ["Bend", "Polyline", "RouteLine", "bend_roll", "plan_scripted_route", "roll_angle",
+           "route_line", "wrap_angle"]
+
+
+def wrap_angle(angle: float) -> float:
+    """``angle`` wrapped to (−π, π]."""
+    a = math.remainder(float(angle), 2.0 * math.pi)
+    return math.pi if a == -math.pi else a
+
+
+def roll_angle(axis: Sequence[float], up: Sequence[float]) -> float:
+    """θ of §4.2 (rad, (−π, π]): the angle about the unit pipe ``axis`` from the pipe's reference
+    perpendicular to ``up`` (the robot's wall-B direction; only its part across the axis
+    counts; 0 when it has none).
+
+    Plain-float arithmetic: the sensors call it every control step, and numpy's per-call cost
+    on 3-vectors was most of their time."""
+    ax, ay, az = (float(v) for v in axis)
+    ux, uy, uz = (float(v) for v in up)
+    if abs(az) < 0.5:  # reference_perpendicular: +Z for horizontal axes, +X for vertical ones
+        rx, ry, rz = -az * ax, -az * ay, 1.0 - az * az
+    else:
+        rx, ry, rz = 1.0 - ax * ax, -ax * ay, -ax * az
+    rn = math.sqrt(rx * rx + ry * ry + rz * rz)
+    rx, ry, rz = rx / rn, ry / rn, rz / rn
+    k = ux * ax + uy * ay + uz * az
+    ux, uy, uz = ux - k * ax, uy - k * ay, uz - k * az
+    if ux * ux + uy * uy + uz * uz < 1e-18:
+        return 0.0
+    cx, cy, cz = ry * uz - rz * uy, rz * ux - rx * uz, rx * uy - ry * ux
+    return math.atan2(cx * ax + cy * ay + cz * az, rx * ux + ry * uy + rz * uz)
+
+
+def bend_roll(network: PipeNetwork, element: int, t_in: np.ndarray, exit_port: int) -> float:
+    """The roll (θ of §4.2) that a corner or tee ``element``, entered travelling along ``t_in``,
+    asks for to leave by ``exit_port``: the bending plane in the turn's plane with the apex
+    wheels (wall B) towards the outlet, i.e. on the inner wall (the other way round the turn
+    jams); for an outlet straight on, the plane across the branch, so no wheel runs over the
+    opening. The same plane upside down (θ + π) also passes a smooth corner."""
+    e = network.elements[element]
+    out = e.ports[exit_port].dir
+    if abs(float(np.dot(t_in, out))) > 0.5:
+        return roll_angle(t_in, np.cross(t_in, e.ports[2].dir))
+    return roll_angle(t_in, out)
 
 
 def _unit(v: np.ndarray) -> np.ndarray:

@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from piratenav.pipes.elements import reference_perpendicular
 from piratenav.pipes.planning import ExplorationTracker
+from piratenav.pipes.route import roll_angle
 from piratenav.robot import names as N
 from piratenav.sim.camera import CameraConfig, DepthCamera, colorize
 from piratenav.sim.world import World
@@ -56,35 +56,6 @@ class SensorReading:
     image: np.ndarray | None = None  # (H, W, 3) uint8 colour-coded depth, near yellow far blue
 
 
-def roll_angle(axis: np.ndarray, up: np.ndarray) -> float:
-    """θ of §4.2: the angle about the pipe ``axis`` from the pipe's reference perpendicular (up
-    in a horizontal pipe, +X in a vertical one) to the robot's ``up`` vector."""
-    ref = reference_perpendicular(axis)
-    u = up - np.dot(up, axis) * axis
-    norm = np.linalg.norm(u)
-    if norm < 1e-9:
-        return 0.0
-    u /= norm
-    return float(np.arctan2(np.dot(np.cross(ref, u), axis), np.dot(ref, u)))
-
-
-def _roll_angle(ax: float, ay: float, az: float, ux: float, uy: float, uz: float) -> float:
-    """:func:`roll_angle` on plain floats (called every control step; numpy's per-call cost on
-    3-vectors was most of the sensors' time)."""
-    if abs(az) < 0.5:  # reference_perpendicular: +Z for horizontal axes, +X for vertical ones
-        rx, ry, rz = -az * ax, -az * ay, 1.0 - az * az
-    else:
-        rx, ry, rz = 1.0 - ax * ax, -ax * ay, -ax * az
-    rn = math.sqrt(rx * rx + ry * ry + rz * rz)
-    rx, ry, rz = rx / rn, ry / rn, rz / rn
-    k = ux * ax + uy * ay + uz * az
-    ux, uy, uz = ux - k * ax, uy - k * ay, uz - k * az
-    if ux * ux + uy * uy + uz * uz < 1e-18:
-        return 0.0
-    cx, cy, cz = ry * uz - rz * uy, rz * ux - rx * uz, rx * uy - ry * ux
-    return math.atan2(cx * ax + cy * ay + cz * az, rx * ux + ry * uy + rz * uz)
-
-
 class Sensors:
     """Reads a :class:`SensorReading` from ``world`` each call; keeps the exploration record."""
 
@@ -117,7 +88,7 @@ class Sensors:
             tx, ty, tz = -tx, -ty, -tz
         axis = np.array([tx, ty, tz])
         return PipePose(loc.element, loc.path, loc.s, loc.s / max(length, 1e-9), loc.distance,
-                        axis, _roll_angle(tx, ty, tz, float(mat[1]), float(mat[4]), float(mat[7])))
+                        axis, roll_angle((tx, ty, tz), (float(mat[1]), float(mat[4]), float(mat[7]))))
 
     def read(self, with_image: bool = True) -> SensorReading:
         d = self.world.data
