@@ -20,10 +20,10 @@ import mujoco
 import piratenav  # noqa: F401  (registers the environments)
 from piratenav.envs.baseline import success_rate
 from piratenav.pipes.network import atomic_write_text
+from piratenav.tasks import TASKS
 
 ROOT = Path(__file__).resolve().parents[1]
-IDS = ("piratenav/ClampDrive-v0", "piratenav/EnterTurn-v0", "piratenav/BackTurn-v0",
-       "piratenav/Rotate-v0")
+IDS = tuple(row.env_id for row in TASKS)
 FIRST_SEED = 10**6
 
 

@@ -132,3 +132,15 @@ def test_bad_settings_raise_input_error() -> None:
         run_scripted(preset("straight"), frame_every=0)
     with pytest.raises(InputError, match="max_sim_time"):
         run_scripted(preset("straight"), max_sim_time=-1.0)
+
+
+def test_a_windowed_run_follows_the_robot_and_matches_the_full_model() -> None:
+    from piratenav.sim.world import WindowConfig
+
+    net = preset("straight")
+    frames: list[int] = []
+    windowed = run_scripted(net, seed=0, window=WindowConfig(radius=0.5, shift=0.2),
+                            on_frame=lambda world: frames.append(world.generation))
+    full = run_scripted(net, seed=0)
+    assert windowed.success and max(frames) >= 2, "the window moved with the robot"
+    assert windowed.sim_time == pytest.approx(full.sim_time, abs=0.5)

@@ -18,76 +18,81 @@ from piratenav.errors import InputError
 __all__ = ["RunResult", "ScriptedConfig", "ScriptedResult", "check_run_options"]
 
 
+def _positive(default: float) -> Any:
+    return field(default=default, metadata={"bound": "positive"})
+
+
+def _non_negative(default: float) -> Any:
+    return field(default=default, metadata={"bound": "non-negative"})
+
+
 @dataclass(frozen=True)
 class ScriptedConfig:
     """Every number of the scripted controller (seconds, metres, radians, rad/s of a wheel)."""
 
     #: Control period; the physics steps ``control_dt / timestep`` times per control step.
-    control_dt: float = 0.01
+    control_dt: float = _positive(0.01)
     #: Stopped wheels are held at their angle: speed command = −brake_gain · (angle − held).
-    brake_gain: float = 20.0
+    brake_gain: float = _non_negative(20.0)
     #: Integral action on shape joints (1/s) and the largest correction it may add (rad).
-    integral_gain: float = 4.0
-    integral_limit: float = 0.3
+    integral_gain: float = _non_negative(4.0)
+    integral_limit: float = _non_negative(0.3)
     #: Wheel speed when driving clamped (rad/s; 6 × 0.025 m = 0.15 m/s).
-    drive_speed: float = 6.0
+    drive_speed: float = _positive(6.0)
     #: Wheel speed of the last ``slow_distance`` before a stop.
-    slow_speed: float = 2.0
-    slow_distance: float = 0.08
-    #: Wheel speed of the follow-the-leader push (feasibility note: ~0.04 m/s).
-    push_speed: float = 1.6
+    slow_speed: float = _positive(2.0)
+    slow_distance: float = _positive(0.08)
+    #: Wheel speed of the follow-the-leader push (about 0.04 m/s).
+    push_speed: float = _positive(1.6)
     #: Wheel speed while the front V pulls the back half through a tee.
-    pull_speed: float = 3.0
+    pull_speed: float = _positive(3.0)
     #: Apex velocity command of the forced clamp (§4.2), rad/s towards closing; stalled, the
     #: apex then presses with min(clamp_kv · speed, servo_torque).
-    clamp_speed: float = 1.0
+    clamp_speed: float = _positive(1.0)
     #: Roll goal tolerance (§4.2: reached when within 5°).
-    roll_tolerance: float = math.radians(5.0)
+    roll_tolerance: float = _positive(math.radians(5.0))
     #: Before rolling for a bend, drive until the front tip is this far before the bend.
-    roll_clearance: float = 0.04
+    roll_clearance: float = _positive(0.04)
     #: Largest roll-joint turn of one swap, and its rate.
-    roll_step: float = math.radians(25.0)
-    roll_rate: float = 1.5
+    roll_step: float = _positive(math.radians(25.0))
+    roll_rate: float = _positive(1.5)
     #: Durations of a clamp ramp, of a move between standard and centred posture, of a release.
-    clamp_time: float = 0.5
-    posture_time: float = 1.0
-    release_time: float = 0.3
-    settle_time: float = 0.3
-    #: Radius of the arc of the follow-the-leader path at a tee (feasibility note: ~0.06 m).
-    turn_radius: float = 0.06
+    clamp_time: float = _positive(0.5)
+    posture_time: float = _positive(1.0)
+    release_time: float = _positive(0.3)
+    settle_time: float = _positive(0.3)
+    #: Radius of the arc of the follow-the-leader path at a tee (about 0.06 m).
+    turn_radius: float = _positive(0.06)
     #: Offset of the path's exit line from the exit axis towards the outer wall (0: the axis).
-    exit_offset: float = 0.0
+    exit_offset: float = _non_negative(0.0)
     #: The path's first line runs this far inside the wheel-centre line of the outer wall.
-    wall_gap: float = 0.003
+    wall_gap: float = _non_negative(0.003)
     #: The push stops this far before the back V's wheel 2 would leave the incoming pipe's wall.
-    push_margin: float = 0.012
+    push_margin: float = _positive(0.012)
     #: The pull ends when wheel 0 is this far along the exit line past the arc.
-    pull_margin: float = 0.03
+    pull_margin: float = _positive(0.03)
     #: The front tip stops this far before the target's far end; success within ``tolerance``.
-    end_margin: float = 0.01
-    tolerance: float = 0.03
+    end_margin: float = _non_negative(0.01)
+    tolerance: float = _positive(0.03)
     #: Jammed: the watched progress grew less than ``jam_distance`` in ``jam_time``.
-    jam_time: float = 15.0
-    jam_distance: float = 0.005
+    jam_time: float = _positive(15.0)
+    jam_distance: float = _positive(0.005)
     #: Checks for falls and wrong branches every this many control steps.
-    check_every: int = 10
+    check_every: int = _positive(10)
     #: Corners: put the apex wheels on the inner wall (True) or take whichever of the two
     #: in-plane rolls is nearer (False).
     corner_apex_inner: bool = False
 
     def __post_init__(self) -> None:
-        may_be_zero = {"brake_gain", "integral_gain", "integral_limit", "exit_offset",
-                       "wall_gap", "end_margin"}
         for f in fields(self):
+            bound = f.metadata.get("bound")
             value = getattr(self, f.name)
-            if f.name == "corner_apex_inner":
+            if bound is None:
                 continue
             ok = isinstance(value, (int, float)) and not isinstance(value, bool) and \
-                math.isfinite(value) and (value >= 0.0 if f.name in may_be_zero else value > 0.0)
+                math.isfinite(value) and (value >= 0.0 if bound == "non-negative" else value > 0.0)
             if not ok:
-                raise InputError(f"scripted.{f.name}", f"must be a "
-                                 f"{'non-negative' if f.name in may_be_zero else 'positive'} "
-                                 f"number, got {value!r}")
+                raise InputError(f"scripted.{f.name}", f"must be a {bound} number, got {value!r}")
 
 
 

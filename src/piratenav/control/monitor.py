@@ -22,6 +22,7 @@ from typing import Callable
 
 import numpy as np
 
+from piratenav.control.config import ScriptedConfig
 from piratenav.pipes.route import RouteLine
 from piratenav.robot import names as N
 from piratenav.sim.world import World, health_check
@@ -46,18 +47,14 @@ class RunStopped(Exception):
 class EpisodeMonitor:
     """Steps ``world`` and keeps the record of a run along ``route`` (see module doc)."""
 
-    def __init__(self, world: World, route: RouteLine, *, control_dt: float = 0.01,
-                 max_sim_time: float = 120.0, check_every: int = 10, jam_time: float = 15.0,
-                 jam_distance: float = 0.005, on_frame: FrameCallback | None = None,
+    def __init__(self, world: World, route: RouteLine, config: ScriptedConfig | None = None, *,
+                 max_sim_time: float = 120.0, on_frame: FrameCallback | None = None,
                  frame_every: int = 4) -> None:
-        self.world = world
-        self.route = route
-        self.max_sim_time = max_sim_time
-        self.check_every = check_every
-        self.jam_time = jam_time
-        self.jam_distance = jam_distance
+        self.world, self.route, self.max_sim_time = world, route, max_sim_time
+        #: The control period, the checks' period and the jam limits are ``config``'s.
+        self.cfg = config or ScriptedConfig()
         #: Physics steps per control step.
-        self.substeps = max(1, int(round(control_dt / world.model.opt.timestep)))
+        self.substeps = max(1, int(round(self.cfg.control_dt / world.model.opt.timestep)))
         self.hooks: list[tuple[int, Hook]] = []
         if on_frame is not None:
             self.add_hook(on_frame, frame_every)
@@ -115,13 +112,13 @@ class EpisodeMonitor:
         line = self.route.line
         self.tip_s = line.project(self.tip(), self.tip_s - 0.1, self.tip_s + 0.2)
         self.rear_s = line.project(self.rear(), self.rear_s - 0.1, self.rear_s + 0.2)
-        if self.ticks % self.check_every == 0:
+        if self.ticks % self.cfg.check_every == 0:
             self.check()
         if self._watch is not None:
             v = self._watch()
-            if v > self._watch_best + self.jam_distance:
+            if v > self._watch_best + self.cfg.jam_distance:
                 self._watch_best, self._watch_since = v, self.time
-            elif self.time - self._watch_since > self.jam_time:
+            elif self.time - self._watch_since > self.cfg.jam_time:
                 raise RunStopped("jammed")
         if self.time > self.max_sim_time:
             raise RunStopped("timeout")

@@ -66,9 +66,7 @@ class MoveController:
         self.cfg = config or ScriptedConfig()
         self.robot = world.robot
         c = self.cfg
-        self.monitor = EpisodeMonitor(world, route, control_dt=c.control_dt,
-                                      max_sim_time=max_sim_time, check_every=c.check_every,
-                                      jam_time=c.jam_time, jam_distance=c.jam_distance,
+        self.monitor = EpisodeMonitor(world, route, c, max_sim_time=max_sim_time,
                                       on_frame=on_frame, frame_every=frame_every)
         self.moves: list[tuple[str, float]] = []
         self._sec = [world.bodies[n] for n in N.SECTIONS]

@@ -101,7 +101,7 @@ class TurningController(RollingController):
         self._follow_the_leader(bend)
 
     def _follow_the_leader(self, bend: Bend) -> None:
-        """The turn of the feasibility note: push the front along the path, clamp it in the
+        """Follow-the-leader through a 90° turn: push the front along the path, clamp it in the
         exit pipe, pull the back half along the same path, clamp it."""
         c, cfg = self.robot, self.cfg
         e = self._e(bend.diameter)

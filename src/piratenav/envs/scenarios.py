@@ -45,7 +45,7 @@ from piratenav.robot.model import RobotConfig
 from piratenav.sim.world import World
 
 BendKind = Literal["none", "corner", "tee"]
-#: Radius of the arc of a bent placement through a tee (the feasibility note's ~0.06 m path).
+#: Radius of the arc of a bent placement through a tee (the ~0.06 m arc of the scripted turn's path).
 TEE_TURN_RADIUS = 0.06
 #: Presets with a bend, usable as ``static`` scenarios of the turn tasks (§5.1.2, fig. 5.4).
 BEND_PRESETS: tuple[str, ...] = tuple(k for k, v in PRESETS.items() if v[1] in ("corner", "tee",

@@ -18,7 +18,7 @@ Seven rigid sections in a chain, back → front, a wheel at every bending statio
 * Six velocity-controlled wheel motors. The wheel axes of wheels 1 and 4 (on the opposite wall)
   are flipped, so a positive speed on all six drives the clamped robot forward.
 * Thin capsules for the sections and spheres for the wheels (much cheaper contacts than
-  cylinders — shared/notes/mujoco-feasibility.md).
+  cylinders, measured in the early MuJoCo trials of this model).
 
 The thesis describes seven sections separated by joints that each carry a wheel, plus the roll
 joint in the middle module (§2.7), but gives its policies six rotational joints (§4.2). This
@@ -57,7 +57,7 @@ class RobotConfig:
 
     # ---- geometry -------------------------------------------------------------------------
     #: Wheel-to-wheel length of each V link (w0–w1, w1–w2, w3–w4, w4–w5). Chosen: the
-    #: feasibility note's 0.075–0.085 m in 0.09 m pipes, scaled to 0.1 m pipes.
+    #: 0.075–0.085 m that worked in 0.09 m pipes in early trials, scaled to 0.1 m pipes.
     link_length: float = 0.09
     #: Wheel 2 to wheel 3: the middle module, split in half by the roll joint. Chosen: a little
     #: longer than a link so the two V's do not interfere when the roll turns.
@@ -65,9 +65,9 @@ class RobotConfig:
     #: Wheel 5 to the camera (the head module). Chosen: room for a camera, short for bends.
     head_length: float = 0.05
     #: Capsule radius of the sections. Chosen: well under the wheel radius so only wheels touch
-    #: the wall in a clamp (feasibility note: thin capsules keep contacts few).
+    #: the wall in a clamp (thin capsules keep contacts few).
     body_radius: float = 0.012
-    #: Wheel radius. Feasibility note: 0.025 m worked, 0.015 m did not.
+    #: Wheel radius. Early trials: 0.025 m worked, 0.015 m did not.
     wheel_radius: float = 0.025
 
     # ---- masses ---------------------------------------------------------------------------
@@ -81,18 +81,18 @@ class RobotConfig:
     wheel_mass: float = 0.02
 
     # ---- contact --------------------------------------------------------------------------
-    #: Sliding friction of the wheels on the wall. Feasibility note: about 1.2.
+    #: Sliding friction of the wheels on the wall. Early trials: about 1.2.
     wheel_friction: float = 1.2
     #: Sliding friction of the section capsules (plastic on pipe). Chosen: low, they should slide.
     body_friction: float = 0.3
-    #: Contact solref time constant (s). Feasibility note: 0.004 cut penetration from ~0.9 to
+    #: Contact solref time constant (s). Early trials: 0.004 cut penetration from ~0.9 to
     #: ~0.2 mm at a 0.002 s timestep. MuJoCo raises any time constant below 2 × timestep to
     #: 2 × timestep (its "refsafe" rule), so 0.004 is the stiffest at that timestep.
     solref_timeconst: float = 0.004
 
     # ---- joints ---------------------------------------------------------------------------
     #: Range of every bending joint, ±. Chosen: the apex needs 1.78 rad in a 0.12 m pipe plus the
-    #: overbend; the feasibility note's tee turns needed ~1.75–1.9 rad on the middle joint.
+    #: overbend; tee turns in early trials needed ~1.75–1.9 rad on the middle joint.
     bend_range: float = 2.0
     #: Range of the roll joint, ±. Thesis §4.2: setpoints between −π and +π.
     roll_range: float = math.pi
@@ -101,11 +101,11 @@ class RobotConfig:
     #: Reflected rotor inertia of the joint drives (kg·m²). Chosen: geared DC motor; also
     #: keeps the light links stable at dt = 0.002–0.0025.
     joint_armature: float = 0.002
-    #: Position-servo stiffness (N·m/rad). Feasibility note: kp ~8.
+    #: Position-servo stiffness (N·m/rad). Early trials: kp ~8.
     servo_kp: float = 8.0
     #: Position-servo damping (N·m·s/rad). Chosen: near-critical for the link inertia.
     servo_kv: float = 0.3
-    #: Force limit of the bending servos (N·m). Feasibility note: 1.5–3 N·m (0.6 sagged 24 mm).
+    #: Force limit of the bending servos (N·m). Early trials: 1.5–3 N·m (0.6 sagged 24 mm).
     servo_torque: float = 2.0
     #: Stiffness and force limit of the roll servo. Chosen: rolls one half with the other
     #: clamped; the same authority as a bend.
@@ -121,7 +121,7 @@ class RobotConfig:
     #: Velocity-servo gain of the wheel motors (N·m·s/rad). Chosen: holds the robot in a
     #: vertical pipe with ~1 mm/s creep when stopped.
     wheel_kv: float = 1.0
-    #: Torque limit of the wheel motors (N·m). Feasibility note: 0.3 was too weak, 0.6 worked.
+    #: Torque limit of the wheel motors (N·m). Early trials: 0.3 was too weak, 0.6 worked.
     wheel_torque: float = 0.6
     #: Speed limit of the wheel motors (rad/s); 8 rad/s × 0.025 m = 0.2 m/s. Chosen.
     wheel_max_speed: float = 8.0
@@ -130,9 +130,9 @@ class RobotConfig:
     wheel_armature: float = 2e-4
 
     # ---- clamping -------------------------------------------------------------------------
-    #: How far past the geometric fit the apex servos aim (rad). Feasibility note: ~0.2 past.
+    #: How far past the geometric fit the apex servos aim (rad). Early trials: ~0.2 past.
     clamp_overbend: float = 0.25
-    #: Time to ramp the bend in from straight (s). Feasibility note: ~0.5 s.
+    #: Time to ramp the bend in from straight (s). Early trials: ~0.5 s.
     clamp_ramp: float = 0.5
     #: The fit pose is computed for a pipe this much narrower (m), so a robot placed in it does
     #: not start in contact. Chosen.
@@ -206,7 +206,7 @@ def clamp_pose(config: RobotConfig, diameter: float, half: Half = "both") -> dic
 
 def clamp_targets(config: RobotConfig, diameter: float, half: Half = "both") -> dict[str, float]:
     """Servo targets that clamp: the fit with the apex bent ``clamp_overbend`` further, so the
-    force-limited servo presses the wheels on the walls (feasibility note)."""
+    force-limited servo presses the wheels on the walls."""
     pose = clamp_pose(config, diameter, half)
     for j in N.APEX_JOINTS:
         if pose[j] != 0.0:

@@ -41,7 +41,7 @@ Posture = Literal["fit", "straight"]
 #: along the element's centreline from port 0, roll angle in rad).
 Start = Literal["start"] | tuple[int, float, float]
 
-#: Simulation timestep (s): 25 physics steps per 20 Hz control step. Feasibility note: stable at
+#: Simulation timestep (s): 25 physics steps per 20 Hz control step. Stable in trials at
 #: 0.002–0.01; 0.002 keeps penetration low (~0.2 mm, against ~0.3 mm at 0.0025 s, which also
 #: passes the scripted table).
 TIMESTEP = 0.002
