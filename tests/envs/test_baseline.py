@@ -30,3 +30,11 @@ def test_facing_curriculum_has_no_scripted_baseline() -> None:
 def test_turn_baselines(env_id: str, seed: int) -> None:
     r = scripted_episode(make(env_id), seed=seed)
     assert r.success and not r.wrong_target
+
+
+def test_the_episode_is_public_after_reset_only() -> None:
+    env = make(ROTATE)
+    with pytest.raises(RuntimeError, match="reset"):
+        env.episode  # noqa: B018
+    env.reset(seed=0)
+    assert env.episode.goal is not None and env.episode.start is not None
