@@ -143,3 +143,14 @@ def test_a_tee_branch_is_taken_with_the_binary_subgoal(registry: Registry) -> No
     assert len(turns) == 1 and turns[0].subgoal == "right"
     assert result.sequence()[0] == "clamp_drive(learned)"
     assert "clamp_drive(learned)" in result.sequence()[result.sequence().index("turn(scripted)"):]
+
+
+def test_the_top_level_runs_on_a_windowed_world() -> None:
+    from piratenav.sim.world import WindowConfig
+
+    net = preset("straight")
+    generations: list[int] = []
+    result = run_hierarchy(net, seed=0, registry=build_registry(learned=False),
+                           window=WindowConfig(radius=0.5, shift=0.2),
+                           on_frame=lambda world: generations.append(world.generation))
+    assert result.success and max(generations) >= 2

@@ -95,7 +95,6 @@ class ScriptedConfig:
                 raise InputError(f"scripted.{f.name}", f"must be a {bound} number, got {value!r}")
 
 
-
 @dataclass(kw_only=True)
 class RunResult:
     """What a run along a planned route did, whoever drove it."""

@@ -136,8 +136,6 @@ class MoveController:
         return roll_angle(axis, np.cross(axis, self.section_axis(k, 1)))
 
     # ---- the control loop ------------------------------------------------------------------
-
-    # ---- the control loop ------------------------------------------------------------------
     def _apply(self) -> None:
         d = self.world.data
         q = None
@@ -181,7 +179,6 @@ class MoveController:
             self.mode[joint] = mode
             self.world.set_clamp_mode(joint, mode)  # type: ignore[arg-type]
 
-
     def tick(self) -> None:
         """One control step: write the commands to ``ctrl`` and step through the monitor
         (which may end the run by :class:`~piratenav.control.monitor.RunStopped`)."""
@@ -203,7 +200,7 @@ class MoveController:
             self.mode[j] = self.world.clamp_mode(j)
             self.apex_speed[j] = self.cfg.clamp_speed
             if self.mode[j] == "velocity":
-                k = N.JOINTS.index(j)
+                k = N.JOINT_INDEX[j]
                 self.targets[k] = min(q[k] + c.clamp_overbend, c.bend_range)
         self.symmetric = {"back": False, "front": False}
         self.integrate[:] = False
@@ -211,7 +208,6 @@ class MoveController:
         self.free[:] = False
         self._hold = None
         self.wheels = np.zeros(6)
-
 
     def watch(self, progress: Callable[[], float] | None) -> None:
         """Declare the run jammed if ``progress()`` stalls for ``jam_time`` (None: stop)."""

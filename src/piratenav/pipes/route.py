@@ -121,8 +121,6 @@ class Polyline:
         return pts[k - 1] + t * (pts[k] - pts[k - 1])
 
 
-
-
 @dataclass(frozen=True)
 class Bend:
     """A corner or tee on the route: where it is entered and left, and its turn frame."""
