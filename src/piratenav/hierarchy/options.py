@@ -42,12 +42,12 @@ from piratenav.errors import InputError
 from piratenav.pipes.goals import Goal, resolve_goal
 from piratenav.pipes.route import Bend
 from piratenav.sim.sensors import Sensors
-from piratenav.tasks import task
+from piratenav import tasks
 
 Source = Literal["learned", "scripted"]
-_DRIVE, _ROTATE = task("clamp-drive"), task("rotate")
+_DRIVE, _ROTATE = tasks.task("clamp-drive"), tasks.task("rotate")
 #: The tasks whose policies a learned turn needs.
-_TURNS = (task("enter-turn").agent, task("back-turn").agent)
+_TURNS = (tasks.task("enter-turn").agent, tasks.task("back-turn").agent)
 
 
 @dataclass
