@@ -18,7 +18,7 @@ Seven rigid sections in a chain, back → front, a wheel at every bending statio
 * Six velocity-controlled wheel motors. The wheel axes of wheels 1 and 4 (on the opposite wall)
   are flipped, so a positive speed on all six drives the clamped robot forward.
 * Thin capsules for the sections and spheres for the wheels (much cheaper contacts than
-  cylinders, measured in the early MuJoCo trials of this model).
+  cylinders).
 
 The thesis describes seven sections separated by joints that each carry a wheel, plus the roll
 joint in the middle module (§2.7), but gives its policies six rotational joints (§4.2). This
@@ -56,8 +56,8 @@ class RobotConfig:
     """
 
     # ---- geometry -------------------------------------------------------------------------
-    #: Wheel-to-wheel length of each V link (w0–w1, w1–w2, w3–w4, w4–w5). Chosen: the
-    #: 0.075–0.085 m that worked in 0.09 m pipes in early trials, scaled to 0.1 m pipes.
+    #: Wheel-to-wheel length of each V link (w0–w1, w1–w2, w3–w4, w4–w5). Chosen: links of
+    #: 0.075–0.085 m clamp well in 0.09 m pipes; scaled to 0.1 m pipes.
     link_length: float = 0.09
     #: Wheel 2 to wheel 3: the middle module, split in half by the roll joint. Chosen: a little
     #: longer than a link so the two V's do not interfere when the roll turns.
@@ -65,9 +65,9 @@ class RobotConfig:
     #: Wheel 5 to the camera (the head module). Chosen: room for a camera, short for bends.
     head_length: float = 0.05
     #: Capsule radius of the sections. Chosen: well under the wheel radius so only wheels touch
-    #: the wall in a clamp (thin capsules keep contacts few).
+    #: the wall in a clamp (thin capsules keep the contacts few).
     body_radius: float = 0.012
-    #: Wheel radius. Early trials: 0.025 m worked, 0.015 m did not.
+    #: Wheel radius. 0.025 m clamps and drives; 0.015 m wheels did not.
     wheel_radius: float = 0.025
 
     # ---- masses ---------------------------------------------------------------------------
@@ -92,7 +92,7 @@ class RobotConfig:
 
     # ---- joints ---------------------------------------------------------------------------
     #: Range of every bending joint, ±. Chosen: the apex needs 1.78 rad in a 0.12 m pipe plus the
-    #: overbend; tee turns in early trials needed ~1.75–1.9 rad on the middle joint.
+    #: overbend; turning into a tee needs ~1.75–1.9 rad on the middle joint.
     bend_range: float = 2.0
     #: Range of the roll joint, ±. Thesis §4.2: setpoints between −π and +π.
     roll_range: float = math.pi
