@@ -18,9 +18,9 @@ import gymnasium as gym
 import mujoco
 
 import piratenav  # noqa: F401  (registers the environments)
+from piratenav.tasks import TASKS
 from piratenav.envs.baseline import success_rate
 from piratenav.pipes.network import atomic_write_text
-from piratenav.tasks import TASKS
 
 ROOT = Path(__file__).resolve().parents[1]
 IDS = tuple(row.env_id for row in TASKS)

@@ -39,8 +39,7 @@ from piratenav.envs.scenarios import (
 from piratenav.envs.back_turn import exit_port
 from piratenav.pipes.network import PipeNetwork
 from piratenav.robot import names as N
-from piratenav.pipes.route import roll_angle
-from piratenav.sim.sensors import SensorReading
+from piratenav.sim.sensors import SensorReading, roll_angle
 
 
 #: The start: the roll joint at this arclength (m) of element 2 (0.4 m from the start port).
