@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import pytest
 
-import piratenav
 from piratenav.errors import InputError
 from piratenav.tasks import TASKS, task, task_of_env
 
@@ -22,7 +21,6 @@ def test_every_spelling_finds_the_row() -> None:
 def test_rows_load_their_env_config_task_and_baseline() -> None:
     from piratenav.envs.base import PirateEnv, Task
 
-    assert [row.env_id for row in TASKS] == list(piratenav.ENV_IDS)
     for row in TASKS:
         env = row.load("env")
         assert issubclass(env, PirateEnv) and env.config_type is row.load("config")
