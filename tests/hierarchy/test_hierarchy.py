@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from piratenav.control import ScriptedController
 from piratenav.errors import InputError
 from piratenav.hierarchy import (
     LearnedClampDrive,
@@ -21,7 +22,7 @@ from piratenav.hierarchy import (
 )
 from piratenav.pipes.goals import DIRECTIONS, resolve_goal
 from piratenav.pipes.presets import preset
-from piratenav.robot.scripted import ScriptedController, plan_scripted_route, route_line
+from piratenav.pipes.route import plan_scripted_route, route_line
 from piratenav.sim.world import build_world
 
 
@@ -142,3 +143,14 @@ def test_a_tee_branch_is_taken_with_the_binary_subgoal(registry: Registry) -> No
     assert len(turns) == 1 and turns[0].subgoal == "right"
     assert result.sequence()[0] == "clamp_drive(learned)"
     assert "clamp_drive(learned)" in result.sequence()[result.sequence().index("turn(scripted)"):]
+
+
+def test_the_top_level_runs_on_a_windowed_world() -> None:
+    from piratenav.sim.world import WindowConfig
+
+    net = preset("straight")
+    generations: list[int] = []
+    result = run_hierarchy(net, seed=0, registry=build_registry(learned=False),
+                           window=WindowConfig(radius=0.5, shift=0.2),
+                           on_frame=lambda world: generations.append(world.generation))
+    assert result.success and max(generations) >= 2

@@ -81,11 +81,11 @@ class RobotConfig:
     wheel_mass: float = 0.02
 
     # ---- contact --------------------------------------------------------------------------
-    #: Sliding friction of the wheels on the wall. Feasibility note: about 1.2.
+    #: Sliding friction of the wheels on the wall. Early trials: about 1.2.
     wheel_friction: float = 1.2
     #: Sliding friction of the section capsules (plastic on pipe). Chosen: low, they should slide.
     body_friction: float = 0.3
-    #: Contact solref time constant (s). Feasibility note: 0.004 cut penetration from ~0.9 to
+    #: Contact solref time constant (s). Early trials: 0.004 cut penetration from ~0.9 to
     #: ~0.2 mm at a 0.002 s timestep. MuJoCo raises any time constant below 2 × timestep to
     #: 2 × timestep (its "refsafe" rule), so 0.004 is the stiffest at that timestep.
     solref_timeconst: float = 0.004
@@ -101,11 +101,11 @@ class RobotConfig:
     #: Reflected rotor inertia of the joint drives (kg·m²). Chosen: geared DC motor; also
     #: keeps the light links stable at dt = 0.002–0.0025.
     joint_armature: float = 0.002
-    #: Position-servo stiffness (N·m/rad). Feasibility note: kp ~8.
+    #: Position-servo stiffness (N·m/rad). Early trials: kp ~8.
     servo_kp: float = 8.0
     #: Position-servo damping (N·m·s/rad). Chosen: near-critical for the link inertia.
     servo_kv: float = 0.3
-    #: Force limit of the bending servos (N·m). Feasibility note: 1.5–3 N·m (0.6 sagged 24 mm).
+    #: Force limit of the bending servos (N·m). Early trials: 1.5–3 N·m (0.6 sagged 24 mm).
     servo_torque: float = 2.0
     #: Stiffness and force limit of the roll servo. Chosen: rolls one half with the other
     #: clamped; the same authority as a bend.
@@ -121,7 +121,7 @@ class RobotConfig:
     #: Velocity-servo gain of the wheel motors (N·m·s/rad). Chosen: holds the robot in a
     #: vertical pipe with ~1 mm/s creep when stopped.
     wheel_kv: float = 1.0
-    #: Torque limit of the wheel motors (N·m). Feasibility note: 0.3 was too weak, 0.6 worked.
+    #: Torque limit of the wheel motors (N·m). Early trials: 0.3 was too weak, 0.6 worked.
     wheel_torque: float = 0.6
     #: Speed limit of the wheel motors (rad/s); 8 rad/s × 0.025 m = 0.2 m/s. Chosen.
     wheel_max_speed: float = 8.0
@@ -130,9 +130,9 @@ class RobotConfig:
     wheel_armature: float = 2e-4
 
     # ---- clamping -------------------------------------------------------------------------
-    #: How far past the geometric fit the apex servos aim (rad). Feasibility note: ~0.2 past.
+    #: How far past the geometric fit the apex servos aim (rad). Early trials: ~0.2 past.
     clamp_overbend: float = 0.25
-    #: Time to ramp the bend in from straight (s). Feasibility note: ~0.5 s.
+    #: Time to ramp the bend in from straight (s). Early trials: ~0.5 s.
     clamp_ramp: float = 0.5
     #: The fit pose is computed for a pipe this much narrower (m), so a robot placed in it does
     #: not start in contact. Chosen.
