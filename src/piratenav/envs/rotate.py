@@ -32,8 +32,9 @@ from piratenav.envs.back_turn import exit_port
 from piratenav.envs.common import bend_spec, scenario_bend
 from piratenav.envs.scenarios import NetworkSpec, StraightStart, turn_roll
 from piratenav.pipes.network import PipeNetwork
+from piratenav.pipes.route import roll_angle
 from piratenav.robot import names as N
-from piratenav.sim.sensors import SensorReading, roll_angle
+from piratenav.sim.sensors import SensorReading
 from piratenav.validation import Probability
 
 
