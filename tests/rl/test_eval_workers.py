@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from piratenav.errors import InputError
-from piratenav.rl.evaluate import _chunks, default_workers, evaluate
+from piratenav.rl.evaluate import chunks, default_workers, evaluate
 
 TINY = {"max_episode_seconds": 0.3}
 
@@ -26,7 +26,7 @@ def test_one_or_two_workers_give_identical_rows() -> None:
 
 def test_pieces_cover_every_episode_once() -> None:
     for episodes, workers in ((1, 1), (7, 2), (200, 2), (10, 16)):
-        pieces = _chunks(episodes, workers)
+        pieces = chunks(episodes, workers)
         covered = [k for start, count in pieces for k in range(start, start + count)]
         assert covered == list(range(episodes))
     assert default_workers(1) == 1 and default_workers(10_000) >= 1

@@ -225,51 +225,67 @@ def default_workers(episodes: int) -> int:
     return max(1, min(os.cpu_count() or 1, episodes))
 
 
-def _chunks(episodes: int, workers: int) -> list[tuple[int, int]]:
+def chunks(episodes: int, workers: int) -> list[tuple[int, int]]:
     """(start, count) pieces: about four per worker, so a slow piece does not idle the rest."""
     size = max(1, -(-episodes // (4 * workers)))
     return [(k, min(size, episodes - k)) for k in range(0, episodes, size)]
 
 
-def run_job(job: EvalJob, episodes: int, workers: int = 1, address: str | None = None,
-            log: Callable[[str], Any] | None = None) -> list[dict[str, Any]]:
-    """The rows of episodes 0 .. ``episodes`` − 1 of ``job``, in episode order: here
-    (``workers`` 1), in local processes, or as Ray tasks on the cluster at ``address``
-    (the same connection as tuning, :func:`piratenav.rl.tune.cluster.init_ray`)."""
-    pieces = _chunks(episodes, workers)
-    done: list[dict[str, Any]] = []
+def spread(fn: Callable[..., list[Any]], pieces: list[tuple[Any, ...]], workers: int = 1,
+           address: str | None = None, done: Callable[[list[Any]], None] | None = None
+           ) -> list[Any]:
+    """``fn(*piece)`` for every piece, concatenated in piece order: here (``workers`` 1), in
+    ``workers`` local processes (forkserver), or as Ray tasks on the cluster at ``address``
+    (the same connection as tuning, :func:`piratenav.rl.tune.cluster.init_ray`). ``done``
+    sees each piece's list as it finishes. ``fn`` must be importable by name."""
+    results: dict[int, list[Any]] = {}
 
-    def progress(rows: list[dict[str, Any]]) -> None:
-        done.extend(rows)
-        if log is not None:
-            log(f"{len(done)}/{episodes} episodes, {sum(r['success'] for r in done)} successes")
+    def finish(i: int, out: list[Any]) -> None:
+        results[i] = out
+        if done is not None:
+            done(out)
 
     if address is None and workers == 1:
-        for start, count in pieces:
-            progress(run_chunk(job, start, count))
-        return sorted(done, key=lambda r: r["episode"])
-    if address is not None:
+        for i, piece in enumerate(pieces):
+            finish(i, fn(*piece))
+    elif address is not None:
         import ray
 
         from piratenav.rl.tune.cluster import init_ray
 
         started = init_ray(address, verbose=False)
         try:
-            task = ray.remote(num_cpus=1)(run_chunk)
-            pending = [task.remote(job, start, count) for start, count in pieces]
+            task = ray.remote(num_cpus=1)(fn)
+            refs = {task.remote(*piece): i for i, piece in enumerate(pieces)}
+            pending = list(refs)
             while pending:
                 ready, pending = ray.wait(pending, num_returns=1)
-                progress(ray.get(ready[0]))
+                finish(refs[ready[0]], ray.get(ready[0]))
         finally:
             if started:
                 ray.shutdown()
-        return sorted(done, key=lambda r: r["episode"])
-    context = multiprocessing.get_context("forkserver")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
-        futures = [pool.submit(run_chunk, job, start, count) for start, count in pieces]
-        for future in as_completed(futures):
-            progress(future.result())
-    return sorted(done, key=lambda r: r["episode"])
+    else:
+        context = multiprocessing.get_context("forkserver")
+        with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+            futures = {pool.submit(fn, *piece): i for i, piece in enumerate(pieces)}
+            for future in as_completed(futures):
+                finish(futures[future], future.result())
+    return [x for i in range(len(pieces)) for x in results[i]]
+
+
+def run_job(job: EvalJob, episodes: int, workers: int = 1, address: str | None = None,
+            log: Callable[[str], Any] | None = None) -> list[dict[str, Any]]:
+    """The rows of episodes 0 .. ``episodes`` − 1 of ``job``, in episode order, spread over
+    ``workers`` processes or the Ray cluster at ``address`` (:func:`spread`)."""
+    seen: list[dict[str, Any]] = []
+
+    def progress(rows: list[dict[str, Any]]) -> None:
+        seen.extend(rows)
+        if log is not None:
+            log(f"{len(seen)}/{episodes} episodes, {sum(r['success'] for r in seen)} successes")
+
+    pieces = [(job, start, count) for start, count in chunks(episodes, workers)]
+    return spread(run_chunk, pieces, workers, address, progress)
 
 
 def evaluate(agent: str, policy: str | Path | None = None, episodes: int = 200, seed: int = 0,
