@@ -106,3 +106,29 @@ def test_scripted_video_size_and_rate_flags(tmp_path: Path) -> None:
 def test_bad_video_size_is_one_line(tmp_path: Path) -> None:
     proc = run("demo", "--out", str(tmp_path), "--video-size", "100x100")
     assert_one_line_error(proc, "--video-size")
+
+
+def test_subgoals_read_as_words() -> None:
+    import math
+
+    from piratenav.apps.video import describe_subgoal
+    from piratenav.hierarchy.options import Situation
+
+    assert describe_subgoal(Situation("drive", 1.234)) == "stop at 1.23 m"
+    assert describe_subgoal(Situation("rotate", 1.0, subgoal=-math.pi / 2)) == "roll -90°"
+    assert describe_subgoal(Situation("turn", 1.0, subgoal="left")) == "left"
+    assert describe_subgoal(Situation("turn", 1.0, subgoal=4)) == "direction 4"
+
+
+def test_demo_video_with_the_narrated_options(tmp_path: Path,
+                                              capsys: pytest.CaptureFixture[str]) -> None:
+    from piratenav.cli import main
+
+    assert main(["demo", "--out", str(tmp_path), "--preset", "straight", "--scripted",
+                 "--video-size", "256x144", "--fps", "4"]) == 0
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert summary["success"] and summary["option_choice"]["clamp_drive"] == "clamp_drive(scripted)"
+    import imageio.v2 as imageio
+
+    reader = imageio.get_reader(tmp_path / "demo.mp4")
+    assert reader.get_meta_data()["fps"] == 4 and reader.get_data(0).shape == (144, 256, 3)

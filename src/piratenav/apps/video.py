@@ -23,6 +23,7 @@ from piratenav.robot import names as N
 from piratenav.sim.render import VideoSettings
 from piratenav.sim.world import World
 
+
 @lru_cache(maxsize=8)
 def _font(size: int) -> Any:
     from matplotlib import font_manager
@@ -45,6 +46,8 @@ def describe_subgoal(situation: Situation) -> str:
         return f"stop at {situation.s_goal:.2f} m"
     if isinstance(situation.subgoal, float):
         return f"roll {math.degrees(situation.subgoal):+.0f}\N{DEGREE SIGN}"
+    if isinstance(situation.subgoal, int):
+        return f"direction {situation.subgoal}"  # Table 4.1
     return "" if situation.subgoal is None else str(situation.subgoal)
 
 
