@@ -324,7 +324,8 @@ def evaluate(agent: str, policy: str | Path | None = None, episodes: int = 200, 
         path, config = resolve_policy(agent, policy)
     env_kwargs = dict(config.env) if config is not None else {}
     env_kwargs.update(env_overrides or {})
-    job = EvalJob(f"{os.getpid()}-{time.time_ns()}", agent, env_id, path, config, env_kwargs, seed, deterministic, onnx is not None)
+    job = EvalJob(f"{os.getpid()}-{time.time_ns()}", agent, env_id, path, config, env_kwargs,
+                  seed, deterministic, onnx is not None)
     # a bad model, env option or state shape: one line here, before any worker starts
     env, _, _ = _WORKER_CACHE[job.token] = _build(job)
     t0 = time.monotonic()
