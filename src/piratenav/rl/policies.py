@@ -71,7 +71,10 @@ class _PirateExtractor(BaseFeaturesExtractor):
             self.register_buffer("goal_scale", _bound(goal))
 
     def forward(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
-        parts = [self.cnn(obs["image"]), obs["state"] / self.state_scale]
+        # a channels-last image makes oneDNN pick its NHWC kernels (same weights and outputs up
+        # to rounding; measured 1.1x (old CNN) and 1.6x (new CNN) faster per PPO minibatch)
+        image = obs["image"].contiguous(memory_format=torch.channels_last)
+        parts = [self.cnn(image), obs["state"] / self.state_scale]
         goal = obs["goal"] / self.goal_scale if self.has_goal else None
         if goal is not None and not self.goal_at_last_layer:
             parts.append(goal)

@@ -238,11 +238,12 @@ def _truncate_episodes(run_dir: Path, timesteps: int) -> int:
 
 
 def train(config: RunConfig | None, run_dir: str | Path, resume: bool = False,
-          timesteps: int | None = None, progress: bool = True, verbose: int = 0) -> TrainResult:
+          timesteps: int | None = None, progress: bool = True, verbose: int = 0,
+          callbacks: list[Any] | None = None) -> TrainResult:
     """Train (or, with ``resume``, continue) the run in ``run_dir``; see the module doc.
 
     ``timesteps`` (when given) replaces ``config.train.timesteps`` — with ``resume`` it extends
-    or shortens the run's total.
+    or shortens the run's total. ``callbacks`` (SB3 callbacks) run after the run's own.
     """
     import torch
     from stable_baselines3.common.logger import configure
@@ -308,10 +309,13 @@ def train(config: RunConfig | None, run_dir: str | Path, resume: bool = False,
     session = run_dir / "logs" / f"session-{state['resume']}"
     model.set_logger(configure(str(session), ["csv", "tensorboard"] + (["stdout"] if verbose else [])))
     callback = _callbacks(run_dir, config, state, t0)
+    from stable_baselines3.common.callbacks import CallbackList
+
+    run_callbacks = CallbackList([callback, *(callbacks or [])])
     remaining = config.train.timesteps - int(state["timesteps"])
     try:
         if remaining > 0:
-            model.learn(total_timesteps=remaining, callback=callback, reset_num_timesteps=False,
+            model.learn(total_timesteps=remaining, callback=run_callbacks, reset_num_timesteps=False,
                         progress_bar=progress, tb_log_name="tb")
         if int(model.num_timesteps) > callback.last_ckpt or ckpt is None:
             callback.checkpoint()

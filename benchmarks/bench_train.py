@@ -1,0 +1,169 @@
+"""PPO training throughput against the simulator's own speed, in one run (prints one JSON object).
+
+    .venv/bin/python benchmarks/bench_train.py [--agent clamp-drive] [--model old-cnn|new-cnn|lstm]
+        [--timesteps 16384] [--envs 2] [--env-steps 2000] [--seed 0] [--set KEY=VALUE ...]
+
+First one env alone steps ``--env-steps`` random actions in this process (resets included):
+``env_steps_per_s``. Then ``piratenav train`` runs with the agent's default config (the defaults a
+user gets) for ``--timesteps`` steps on ``--envs`` envs: ``train_steps_per_s`` is the steps over
+the whole ``train()`` call (env start-up, model build and the final save included),
+``learn_steps_per_s`` over the learning loop alone. ``ratio`` is
+``train_steps_per_s / (envs · env_steps_per_s)``: the share of what ``envs`` envs could step
+alone. ``rollout_s`` / ``update_s`` are per iteration (the update's time runs from the end of a
+rollout to the start of the next one), ``cpu_cores`` the process tree's CPU time over the
+learning loop's wall time. Never asserts on wall time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+from stable_baselines3.common.callbacks import BaseCallback
+
+
+def _tree_cpu_seconds(root: int) -> float:
+    """User + system CPU seconds of ``root`` and all its live descendants (Linux ``/proc``)."""
+    parent: dict[int, int] = {}
+    times: dict[int, float] = {}
+    tick = os.sysconf("SC_CLK_TCK")
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/stat", encoding="ascii") as fh:
+                fields = fh.read().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        parent[int(entry)] = int(fields[1])
+        times[int(entry)] = (int(fields[11]) + int(fields[12])) / tick
+    total, todo = 0.0, [root]
+    while todo:
+        pid = todo.pop()
+        total += times.get(pid, 0.0)
+        todo.extend(p for p, pp in parent.items() if pp == pid)
+    return total
+
+
+class IterationTimer(BaseCallback):
+    """Per-iteration rollout and update wall times, and the process tree's CPU use."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.rollout_s: list[float] = []
+        self.update_s: list[float] = []
+        self._mark = 0.0
+        self._start = 0.0
+        self._cpu0 = 0.0
+        self.learn_s = 0.0
+        self.cpu_s = 0.0
+
+    def _on_training_start(self) -> None:
+        self._start = time.perf_counter()
+        self._cpu0 = _tree_cpu_seconds(os.getpid())
+
+    def _on_rollout_start(self) -> None:
+        now = time.perf_counter()
+        if self.rollout_s:
+            self.update_s.append(now - self._mark)
+        self._mark = now
+
+    def _on_rollout_end(self) -> None:
+        now = time.perf_counter()
+        self.rollout_s.append(now - self._mark)
+        self._mark = now
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_training_end(self) -> None:
+        now = time.perf_counter()
+        self.update_s.append(now - self._mark)
+        self.learn_s = now - self._start
+        self.cpu_s = _tree_cpu_seconds(os.getpid()) - self._cpu0
+
+
+def env_steps_per_s(env_id: str, env_kwargs: dict[str, Any], steps: int, seed: int) -> float:
+    """Random-action steps per second of one env in this process, resets included."""
+    import gymnasium as gym
+
+    import piratenav  # noqa: F401
+
+    env = gym.make(env_id, **env_kwargs)
+    env.action_space.seed(seed)
+    t0 = time.perf_counter()
+    env.reset(seed=seed)
+    for _ in range(steps):
+        _, _, terminated, truncated, _ = env.step(env.action_space.sample())
+        if terminated or truncated:
+            env.reset()
+    elapsed = time.perf_counter() - t0
+    env.close()
+    return steps / elapsed
+
+
+def _r(values: list[float]) -> list[float]:
+    return [round(v, 2) for v in values]
+
+
+def bench(agent: str, model: str | None, timesteps: int, envs: int, env_steps: int, seed: int,
+          overrides: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Measure ``env_steps_per_s`` and then a training run; see the module doc."""
+    from piratenav.rl.config import make_config
+    from piratenav.rl.train import train
+
+    over: dict[str, Any] = {"train.timesteps": timesteps, "train.n_envs": envs, "train.seed": seed,
+                            **(overrides or {})}
+    if model:
+        over["policy.model"] = model
+    config = make_config(agent, over)
+    env_rate = env_steps_per_s(config.env_id, dict(config.env), env_steps, seed)
+    timer = IterationTimer()
+    with tempfile.TemporaryDirectory(prefix="bench_train-") as tmp:
+        t0 = time.perf_counter()
+        result = train(config, Path(tmp) / "run", progress=False, callbacks=[timer])
+        wall = time.perf_counter() - t0
+    rate = result.timesteps / wall
+    return {
+        "agent": agent, "model": config.policy.model, "envs": envs, "timesteps": result.timesteps,
+        "n_steps": config.ppo.n_steps, "batch_size": config.ppo.batch_size,
+        "n_epochs": config.ppo.n_epochs, "torch_threads": config.train.torch_threads,
+        "env_steps_per_s": round(env_rate, 1),
+        "train_steps_per_s": round(rate, 1),
+        "learn_steps_per_s": round(result.timesteps / timer.learn_s, 1),
+        "ratio": round(rate / (envs * env_rate), 3),
+        "train_wall_s": round(wall, 2),
+        "rollout_s": _r(timer.rollout_s), "update_s": _r(timer.update_s),
+        "cpu_cores": round(timer.cpu_s / timer.learn_s, 2),
+        "load_average": [round(x, 2) for x in os.getloadavg()],
+    }
+
+
+def main() -> None:
+    from piratenav.rl.config import AGENTS, parse_assignment
+
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--agent", default="clamp-drive", choices=AGENTS)
+    parser.add_argument("--model", choices=("old-cnn", "new-cnn", "lstm"),
+                        help="policy model (default: the agent's)")
+    parser.add_argument("--timesteps", type=int, default=16_384)
+    parser.add_argument("--envs", type=int, default=2)
+    parser.add_argument("--env-steps", type=int, default=2000,
+                        help="random-action steps of the one-env measurement")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="config override (as piratenav train --set)")
+    args = parser.parse_args()
+    overrides = dict(parse_assignment(s) for s in args.set)
+    print(json.dumps(bench(args.agent, args.model, args.timesteps, args.envs, args.env_steps,
+                           args.seed, overrides)))
+
+
+if __name__ == "__main__":
+    main()
