@@ -24,6 +24,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+import piratenav.rl.train  # noqa: F401  (first: it sets OMP_WAIT_POLICY before torch loads)
 from stable_baselines3.common.callbacks import BaseCallback
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from piratenav.cli import main
@@ -142,3 +143,80 @@ def test_load_config_names_the_field(tmp_path: Path) -> None:
     with pytest.raises(InputError) as err:
         load_config(bad, field="--tuned")
     assert err.value.field == "--tuned" and str(bad) in err.value.message
+
+
+# ---- throughput: torch threads, channels-last convolutions, the training benchmark --------------
+def test_thread_switch_sets_and_restores_torch_threads() -> None:
+    import torch
+
+    from piratenav.rl.train import thread_switch
+
+    before = torch.get_num_threads()
+    try:
+        torch.set_num_threads(1)
+        switch = thread_switch(rollout=1, update=2)
+        switch.on_rollout_end()  # the PPO update follows
+        assert torch.get_num_threads() == 2
+        switch.on_rollout_start()
+        assert torch.get_num_threads() == 1
+        switch.on_rollout_end()
+        switch.on_training_end()
+        assert torch.get_num_threads() == 1
+    finally:
+        torch.set_num_threads(before)
+
+
+def test_update_and_rollout_threads(monkeypatch: pytest.MonkeyPatch) -> None:
+    from piratenav.rl.train import rollout_threads, update_threads
+
+    monkeypatch.setattr("os.cpu_count", lambda: 2)
+    assert update_threads(make_config("clamp-drive")) == 2  # one per env worker
+    assert update_threads(make_config("clamp-drive", {"train.n_envs": 1})) == 1
+    assert update_threads(make_config("clamp-drive", {"train.n_envs": 8})) == 2  # at most the cores
+    assert update_threads(make_config("clamp-drive", {"train.update_threads": 3})) == 3
+    assert rollout_threads(make_config("clamp-drive")) == 1
+    assert rollout_threads(make_config("clamp-drive", {"train.torch_threads": 0})) == 2
+
+
+@pytest.mark.parametrize("model", ["old-cnn", "new-cnn"])
+def test_convolutions_run_channels_last(model: str) -> None:
+    """The extractor hands its convolutions an NHWC-strided image (oneDNN's faster kernels) and
+    gives the features of the plain NCHW computation."""
+    import gymnasium as gym
+    import torch
+
+    from piratenav.rl.policies import NewCNN, OldCNN
+
+    space = gym.spaces.Dict({"image": gym.spaces.Box(0, 255, (3, 64, 64), np.uint8),
+                             "state": gym.spaces.Box(-1.0, 1.0, (5,), np.float32)})
+    torch.manual_seed(0)
+    extractor = (OldCNN if model == "old-cnn" else NewCNN)(space)
+    seen: list[bool] = []
+    extractor.cnn[0].register_forward_pre_hook(
+        lambda _m, args: seen.append(args[0].is_contiguous(memory_format=torch.channels_last)))
+    obs = {"image": torch.rand(4, 3, 64, 64), "state": torch.rand(4, 5)}
+    with torch.no_grad():
+        out = extractor(obs)
+        flat = extractor.cnn[4](extractor.cnn[3](extractor.cnn[2](extractor.cnn[1](
+            torch.nn.functional.conv2d(obs["image"], extractor.cnn[0].weight,
+                                       extractor.cnn[0].bias, stride=2)))))
+    assert seen == [True]
+    if extractor.hidden is None:
+        torch.testing.assert_close(out[:, :flat.shape[1]], flat)
+
+
+def test_bench_train_prints_the_keys(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    flags = [f"--set={k}={json.dumps(v) if isinstance(v, list) else v}" for k, v in TINY.items()
+             if k not in ("train.n_envs", "train.timesteps")]
+    out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_train.py"),
+                          "--timesteps", "128", "--envs", "1", "--env-steps", "10", *flags],
+                         capture_output=True, text=True, timeout=600, check=True, cwd=tmp_path)
+    result = json.loads(out.stdout.strip().splitlines()[-1])
+    assert result["timesteps"] == 128 and result["envs"] == 1
+    assert result["env_steps_per_s"] > 0 and result["train_steps_per_s"] > 0
+    assert result["ratio"] == pytest.approx(result["train_steps_per_s"] / result["env_steps_per_s"],
+                                            rel=0.01)
+    assert len(result["rollout_s"]) == len(result["update_s"]) == 2  # two 64-step iterations

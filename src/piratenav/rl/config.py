@@ -117,9 +117,12 @@ class TrainConfig(_Frozen):
     keep_checkpoints: int = Field(default=2, ge=1, le=100)
     #: Normalise rewards with VecNormalize (its statistics go into every checkpoint).
     normalize_reward: bool = True
-    #: Torch CPU threads for the learner (0: as many as cores). 1 by default: on shared or
-    #: busy cores a multi-threaded OpenMP pool stalls at every barrier (measured up to 10x).
+    #: Torch CPU threads of rollout inference (0: as many as cores). 1 by default: the env
+    #: workers use the cores then, and a batch of a few observations gains nothing from more.
     torch_threads: int = Field(default=1, ge=0, le=256)
+    #: Torch CPU threads of the PPO update (0: one per env, at most the cores; the env workers
+    #: idle during the update, so their cores are free).
+    update_threads: int = Field(default=0, ge=0, le=256)
     device: Literal["auto", "cpu", "cuda"] = "cpu"
     #: Stop once the windowed training success rate reaches this (0: never).
     stop_success_rate: float = Field(default=0.0, ge=0.0, le=1.0)

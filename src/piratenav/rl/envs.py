@@ -113,12 +113,14 @@ class _EnvFactory:
 
 
 def make_train_vec_env(env_id: str, env_kwargs: dict[str, Any], n_envs: int, run_seed: int,
-                       resume: int) -> Any:
-    """``n_envs`` training envs: subprocesses (``forkserver``) when more than one."""
+                       resume: int, start_method: str = "fork") -> Any:
+    """``n_envs`` training envs: subprocesses when more than one, forked by default (they start
+    in a few seconds less than ``forkserver``'s, which re-imports everything; the workers run no
+    torch, so the learner's thread pools do not matter to them)."""
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     factories = [_EnvFactory(env_id, env_kwargs, _TrainSeeds(run_seed, resume, i))
                  for i in range(n_envs)]
     if n_envs == 1:
         return DummyVecEnv(factories)  # type: ignore[arg-type]
-    return SubprocVecEnv(factories, start_method="forkserver")  # type: ignore[arg-type]
+    return SubprocVecEnv(factories, start_method=start_method)  # type: ignore[arg-type]

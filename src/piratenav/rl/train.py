@@ -32,6 +32,11 @@ from piratenav.errors import InputError
 from piratenav.rl.config import RunConfig, load_config
 from piratenav.rl.metrics import COLUMNS, episode_row, format_row, read_episodes, summarise
 
+# Idle OpenMP threads sleep instead of spinning: a spinning pool on shared or busy cores stalls at
+# every barrier (measured 2-7x slower updates at two threads on two loaded cores; sleeping: no
+# slower than one thread). libgomp reads this once, when torch is first imported.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
 if TYPE_CHECKING:
     from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 
@@ -100,6 +105,41 @@ def hyperparameters(config: RunConfig) -> dict[str, Any]:
             "n_epochs": p.n_epochs, "gamma": p.gamma, "gae_lambda": p.gae_lambda,
             "clip_range": p.clip_range, "ent_coef": p.ent_coef, "vf_coef": p.vf_coef,
             "max_grad_norm": p.max_grad_norm, "target_kl": p.target_kl}
+
+
+def update_threads(config: RunConfig) -> int:
+    """Torch threads of the PPO update: ``train.update_threads``, or (0) one per env worker —
+    the workers idle while the learner updates — at most the machine's cores."""
+    if config.train.update_threads:
+        return config.train.update_threads
+    return max(1, min(config.train.n_envs, os.cpu_count() or 1))
+
+
+def rollout_threads(config: RunConfig) -> int:
+    """Torch threads of rollout inference: ``train.torch_threads`` (0: as many as cores)."""
+    return config.train.torch_threads or max(1, os.cpu_count() or 1)
+
+
+def thread_switch(rollout: int, update: int) -> Any:
+    """An SB3 callback that runs the rollout with ``rollout`` torch threads and each PPO update
+    with ``update`` (restoring ``rollout`` when training ends)."""
+    import torch
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class ThreadSwitch(BaseCallback):
+        def _on_rollout_start(self) -> None:
+            torch.set_num_threads(rollout)
+
+        def _on_rollout_end(self) -> None:
+            torch.set_num_threads(update)
+
+        def _on_step(self) -> bool:
+            return True
+
+        def _on_training_end(self) -> None:
+            torch.set_num_threads(rollout)
+
+    return ThreadSwitch()
 
 
 @dataclass
@@ -288,7 +328,7 @@ def train(config: RunConfig | None, run_dir: str | Path, resume: bool = False,
     if state["resume"] >= MAX_RESUMES:
         raise InputError("--resume", f"a run can be resumed at most {MAX_RESUMES - 1} times")
 
-    torch.set_num_threads(config.train.torch_threads or max(1, os.cpu_count() or 1))
+    torch.set_num_threads(rollout_threads(config))
     venv = make_train_vec_env(config.env_id, config.env, config.train.n_envs, config.train.seed,
                               int(state["resume"]))
     if config.train.normalize_reward:
@@ -311,7 +351,9 @@ def train(config: RunConfig | None, run_dir: str | Path, resume: bool = False,
     callback = _callbacks(run_dir, config, state, t0)
     from stable_baselines3.common.callbacks import CallbackList
 
-    run_callbacks = CallbackList([callback, *(callbacks or [])])
+    run_callbacks = CallbackList([callback, thread_switch(rollout_threads(config),
+                                                          update_threads(config)),
+                                  *(callbacks or [])])
     remaining = config.train.timesteps - int(state["timesteps"])
     try:
         if remaining > 0:
