@@ -76,8 +76,9 @@ def build_model(config: RunConfig, session: int = 0, checkpoint: Path | None = N
     found = latest_checkpoint(checkpoint) if checkpoint is not None else None
     if checkpoint is not None and found is None:
         raise FileNotFoundError(f"no checkpoint in {checkpoint}")
+    # a Ray worker runs threads of its own: forking it is unsafe
     venv = make_train_vec_env(config.env_id, config.env, config.train.n_envs, config.train.seed,
-                              session)
+                              session, start_method="forkserver")
     state: dict[str, Any] = {}
     try:
         if config.train.normalize_reward:
