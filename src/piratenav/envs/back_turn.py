@@ -8,8 +8,11 @@ longitudinal tee's branch). The robot starts *inside the bend*: bent along the t
 uniformly) past the end of the arc, the back still in the entry pipe, the joints holding that
 shape; it is not clamped yet.
 
-Success (terminates): the rear tip is ``exit_margin`` past the bend's outlet port, i.e. the whole
-robot is out of the bend. Reward (no formula in the thesis; eq. 4.2's progress and end terms and
+Success (terminates), by ``success_rule``: ``held`` (default) — the whole robot out of the bend
+(the rear tip ``exit_margin`` past the bend's outlet port) with a V clamped in the exit pipe
+(either, :func:`~piratenav.envs.common.clamped_halves`), for ``hold_seconds`` (default 0): the
+next option drives on from there; ``thesis`` — the rear tip ``exit_margin`` past the outlet
+port. Reward (no formula in the thesis; eq. 4.2's progress and end terms and
 eq. 4.1's clamping term): ``progress`` = 1000·(D_{t−1} − D_t) with D the rear tip's distance to
 that point along the exit axis, ``clamp`` = −‖p0 − p2‖⁴, ``end`` = +5000 on success.
 ``forced_clamp`` switches §6.3's forced clamping (the clamp joint velocity-driven) on or off.

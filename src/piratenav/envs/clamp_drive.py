@@ -6,7 +6,11 @@ random start direction (§5.3); a corner or tee at its end with the generator's 
 camera sees the next bend coming). The robot starts clamped at the start port at a uniformly
 random roll.
 
-Success (terminates): the front tip reaches the end of the segment (within ``end_margin``).
+Success (terminates), by ``success_rule``: ``held`` (default) — the front tip at the end of the
+segment (within ``end_margin``) with a V still clamped (either,
+:func:`~piratenav.envs.common.clamped_halves`), for ``hold_seconds`` (default 0: a clamp is a
+state that lasts): the next option starts from a clamped robot; ``thesis`` — the front tip
+reaches the end of the segment (within ``end_margin``).
 Reward (the thesis gives no formula for this agent; eq. 4.2's progress and end terms and eq. 4.1's
 clamping term): ``progress`` = 1000·(D_{t−1} − D_t) with D the front tip's distance to the
 segment's end along the axis, ``clamp`` = −‖p0 − p2‖⁴, ``end`` = +5000 on success.

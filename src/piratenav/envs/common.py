@@ -1,10 +1,12 @@
 """What several tasks share: drawing §5.3's scenario networks, the bend an episode is about, the
-static-preset check, and the driving task that ends at a distance to go (ClampDrive, BackTurn)."""
+static-preset check, when a V is clamped and when a success is held (``success_rule``), and the
+driving task that ends at a distance to go (ClampDrive, BackTurn)."""
 
 from __future__ import annotations
 
+import math
 from abc import abstractmethod
-from typing import Callable, ClassVar
+from typing import Callable, ClassVar, Literal
 
 import numpy as np
 
@@ -21,9 +23,14 @@ from piratenav.envs.scenarios import (
     first_bend,
 )
 from piratenav.errors import InputError
-from piratenav.pipes.network import PipeNetwork
+from piratenav.pipes.network import LOOKUP_SPACING, PipeNetwork
 from piratenav.pipes.elements import TeeOrientation
+from piratenav.robot.model import RobotConfig
 from piratenav.sim.sensors import SensorReading
+from piratenav.sim.world import World
+
+#: Which V's a task's ``held`` success needs clamped.
+ClampNeed = Literal["any", "both", "front", "back"]
 
 #: Straights after each outlet of a drawn bend, from the bend's kind and a tee's orientation.
 LeadOut = tuple[int, ...] | Callable[[BendKind, TeeOrientation], tuple[int, ...]]
@@ -70,14 +77,85 @@ def scenario_bend(network: PipeNetwork) -> int:
     return bend
 
 
+def pipe_diameter_at(network: PipeNetwork, point: np.ndarray) -> float:
+    """The pipe's inner diameter (m) at the centreline point nearest ``point`` (a reducer's
+    varies along it)."""
+    loc = network.locate(point)
+    path = network.elements[loc.element].centreline(LOOKUP_SPACING)[loc.path]
+    return float(np.interp(loc.s, path.arclength, path.diameters))
+
+
+def clamp_limit(robot: RobotConfig, diameter: float, tolerance: float) -> float:
+    """The longest clamping distance ‖p0 − p2‖ (m, §4.2) of a V that clamps a straight pipe of
+    ``diameter``: with links of length L, the apex wheel lies √(L² − (c/2)²) off the line of
+    the outer wheels at clamping distance c, and it reaches the far wall (the wheel centres
+    ``diameter − 2·wheel_radius`` apart across the pipe, less ``tolerance``) for
+    c ≤ 2·√(L² − span²). 0 when the V cannot span the pipe."""
+    span = max(diameter - 2.0 * robot.wheel_radius - tolerance, 0.0)
+    length = robot.link_length
+    return 2.0 * math.sqrt(length * length - span * span) if span < length else 0.0
+
+
+def clamped_halves(world: World, reading: SensorReading, tolerance: float) -> tuple[bool, bool]:
+    """(back, front): whether each V is clamped — its clamping distance at most
+    :func:`clamp_limit` for the pipe at its apex wheel (wheel 1, wheel 4)."""
+    wheels = reading.wheel_positions
+    out = []
+    for distance, apex in ((reading.clamp_back, wheels[1]), (reading.clamp_front, wheels[4])):
+        limit = clamp_limit(world.robot, pipe_diameter_at(world.network, apex), tolerance)
+        out.append(distance <= limit)
+    return out[0], out[1]
+
+
+def needs_met(need: ClampNeed, back: bool, front: bool) -> bool:
+    """Whether the clamped V's (``back``, ``front``) satisfy ``need``."""
+    return {"any": back or front, "both": back and front, "front": front, "back": back}[need]
+
+
+class HeldSuccess:
+    """A task's success under its config's ``success_rule``, step by step.
+
+    Each control step the task says whether the thesis's condition holds (``thesis``) and whether
+    the ``held`` rule's state holds (``ready``: the goal reached with the V's it needs clamped);
+    under ``held`` success comes once ``ready`` has lasted ``hold_seconds`` without a break.
+    :attr:`thesis` remembers whether the thesis's condition was met at any step since
+    :meth:`reset`: an episode run under ``held`` ends no earlier than under ``thesis``, with the
+    same actions up to that step, so it is the episode's success under ``thesis``."""
+
+    def __init__(self) -> None:
+        self.reset()
+
+    def reset(self) -> None:
+        self.thesis = False
+        self._since: float | None = None
+
+    def update(self, config: EnvConfig, time: float, thesis: bool, ready: bool) -> bool:
+        """Success at simulated ``time`` (s)."""
+        self.thesis = self.thesis or thesis
+        if config.success_rule == "thesis":
+            return thesis
+        if not ready:
+            self._since = None
+            return False
+        if self._since is None:
+            self._since = time
+        return time - self._since >= config.hold_seconds - 1e-9
+
+
 class ReachTask(DriveTask[DriveCfgT, GoalT]):
     """A driving task that succeeds when a distance still to go falls to a threshold. Reward
     (eq. 4.2's progress and end terms, eq. 4.1's clamping term): ``progress`` =
-    1000·(D_{t−1} − D_t), ``clamp`` = −‖p0 − p2‖⁴, ``end`` = +5000 on success."""
+    1000·(D_{t−1} − D_t), ``clamp`` = −‖p0 − p2‖⁴, ``end`` = +5000 on success.
+
+    Success: ``thesis`` — the distance reached; ``held`` — reached with a V clamped
+    (:attr:`clamp_need`) for ``hold_seconds``. ``info["success_thesis"]``: the thesis's success
+    was met at some step."""
 
     term_names = ("progress", "clamp", "end")
     #: The ``info`` key (and measure) of the distance still to go.
     remaining_key: ClassVar[str]
+    #: The V's the ``held`` success needs clamped.
+    clamp_need: ClassVar[ClampNeed] = "any"
 
     @abstractmethod
     def remaining(self) -> float:
@@ -89,19 +167,23 @@ class ReachTask(DriveTask[DriveCfgT, GoalT]):
 
     def on_attach(self) -> None:
         self._previous = self.remaining()
+        self.outcome = HeldSuccess()
 
     def measures(self, reading: SensorReading) -> dict[str, float]:
-        return {self.remaining_key: self.remaining()}
+        return {self.remaining_key: self.remaining(), "success_thesis": False}
 
     def evaluate(self, reading: SensorReading) -> Evaluation:
-        w = self.config.rewards
+        c, w = self.config, self.config.rewards
         d = self.remaining()
         travelled = self.track(reading)
         failure = self.failure()
-        success = not failure and d <= self.done_within()
+        reached = not failure and d <= self.done_within()
+        ready = reached and c.success_rule == "held" \
+            and needs_met(self.clamp_need, *clamped_halves(self._world, reading, c.clamp_tolerance))
+        success = self.outcome.update(c, reading.time, reached, ready)
         terms = {"progress": rewards.progress(self._previous, d, w.progress),
                  "clamp": self.clamp_term(reading),
                  "end": rewards.end_reward(success, False, w.end)}
         self._previous = d
         return Evaluation(terms, success or bool(failure), success, False, travelled, failure,
-                          {self.remaining_key: d})
+                          {self.remaining_key: d, "success_thesis": self.outcome.thesis})

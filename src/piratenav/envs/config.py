@@ -23,6 +23,9 @@ from piratenav.validation import FrozenModel, Probability, Problem, input_error
 StartOrientation = Literal["random", "horizontal", "up", "down"]
 DriveActionSpace = Literal["9", "9-backward", "10", "12"]
 ClampJoint = Literal["bend_1", "bend_4"]
+#: How a task decides success: ``held`` — the state the next option starts from, clamped and
+#: held for ``hold_seconds``; ``thesis`` — the thesis's instantaneous definitions (§4.2, §4.3.1).
+SuccessRule = Literal["held", "thesis"]
 
 C = TypeVar("C", bound="EnvConfig")
 
@@ -84,6 +87,15 @@ class EnvConfig(FrozenModel):
     rewards: RewardWeights = RewardWeights()
     #: Compiled worlds kept for reuse when a scenario's network repeats (0: rebuild always).
     world_cache: int = Field(default=16, ge=0, le=256)
+    #: ``held`` (default): success is the state the next option starts from — the task's goal
+    #: reached with the V's it names clamped, continuously for ``hold_seconds``; ``thesis``: the
+    #: thesis's instantaneous definition (each task's doc says both).
+    success_rule: SuccessRule = "held"
+    #: ``held`` only: how long (simulated s) the success state must last before it counts.
+    hold_seconds: float = Field(default=0.0, ge=0.0, le=10.0)
+    #: ``held`` only: a V is clamped when its apex wheel spans the pipe to within this (m) of
+    #: the wall-to-wall distance of the wheel centres (see :func:`~piratenav.envs.common.clamp_limit`).
+    clamp_tolerance: float = Field(default=0.005, ge=0.0, le=0.03)
 
     @field_validator("*", mode="before")
     @classmethod

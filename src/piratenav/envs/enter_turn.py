@@ -21,6 +21,12 @@ Reward (eq. 4.2): ``progress`` = 1000·(D_{t−1} − D_t), D the front tip's di
 tip *reaches* a target when it is inside the outlet pipe within ``target_tolerance`` of the
 target's cross-section (the head may ride on the wall, 5 cm off the axis in a wide pipe).
 
+Success, by ``success_rule``: ``held`` (default) — the front V (wheels 3–5) inside the target
+outlet past the bend and clamped (:func:`~piratenav.envs.common.clamped_halves`), for
+``hold_seconds`` (default 0): the robot is in the chosen outlet, holds there and can drive on;
+``thesis`` — the front tip reaches the target. Under both a wrong target is the thesis's (the
+front tip reaches another outlet's target) and ends the episode.
+
 Curriculum (§4.3.4, ``curriculum``; all on the static horizontal tee unless ``static`` says
 otherwise): ``facing`` — the robot starts inside the tee, bent into the goal outlet (front tip
 just past the turn's arc, apex wheels on the inner wall); ``between`` — straight, front tip 3 cm
@@ -39,7 +45,14 @@ from pydantic import Field, model_validator
 
 from piratenav.envs import rewards
 from piratenav.envs.base import DriveTask, Episode, Evaluation, PirateEnv, StateField
-from piratenav.envs.common import bend_spec, check_static, scenario_bend, static_spec
+from piratenav.envs.common import (
+    HeldSuccess,
+    bend_spec,
+    check_static,
+    clamped_halves,
+    scenario_bend,
+    static_spec,
+)
 from piratenav.envs.config import DriveConfig
 from piratenav.envs.scenarios import (
     NetworkSpec,
@@ -129,7 +142,8 @@ class EnterTurnConfig(DriveConfig):
 class TurnGoal:
     """The goal at a bend: target outlet, target point, the other outlets' points (wrong
     targets) and the target's binary and Table 4.1 encodings. ``axes``: the outlet direction of
-    the target and of each other point; ``radius``: the outlets' inner radius."""
+    the target and of each other point; ``radius``: the outlets' inner radius; ``mouths``: the
+    bend's port of the target and of each other outlet, where its outlet pipe begins."""
 
     bend: int
     port: int
@@ -140,6 +154,20 @@ class TurnGoal:
     any_outlet: bool = False
     axes: tuple[np.ndarray, ...] = ()
     radius: float = 0.05
+    mouths: tuple[np.ndarray, ...] = ()
+
+    def inside(self, points: np.ndarray) -> tuple[bool, bool]:
+        """(right, wrong): every one of ``points`` lies in the target's outlet pipe past the
+        bend (right) or in another outlet's (wrong)."""
+        hits = []
+        for mouth, axis in zip(self.mouths, self.axes):
+            r = np.asarray(points) - mouth
+            along = r @ axis
+            lateral = np.linalg.norm(r - along[:, None] * axis, axis=1)
+            hits.append(bool(np.all(along >= 0.0) and np.all(lateral <= self.radius)))
+        if self.any_outlet:
+            return any(hits), False
+        return hits[0], any(hits[1:])
 
     def reached(self, point: np.ndarray, tolerance: float) -> tuple[bool, bool]:
         """(right, wrong): ``point`` lies in the pipe within ``tolerance`` along the outlet
@@ -171,7 +199,8 @@ def turn_goal(network: PipeNetwork, bend: int, goal: Goal | None = None, port: i
     return TurnGoal(bend, port, points[port], tuple(points[p] for p in order[1:]),
                     binary_label(network, bend, port), direction_of(e.ports[port].dir), any_outlet,
                     tuple(e.ports[p].dir for p in order),
-                    min(e.ports[p].diameter for p in ports) / 2.0)
+                    min(e.ports[p].diameter for p in ports) / 2.0,
+                    tuple(e.ports[p].pos for p in order))
 
 
 class EnterTurnTask(DriveTask[EnterTurnConfig, TurnGoal]):
@@ -215,9 +244,17 @@ class EnterTurnTask(DriveTask[EnterTurnConfig, TurnGoal]):
 
     def on_attach(self) -> None:
         self._previous = self._distances()[0]
+        self.outcome = HeldSuccess()
 
     def measures(self, reading: SensorReading) -> dict[str, float]:
-        return {"distance_to_target": self._distances()[0]}
+        return {"distance_to_target": self._distances()[0], "success_thesis": False}
+
+    def in_outlet(self, reading: SensorReading) -> bool:
+        """The ``held`` state: the front V inside the target's outlet past the bend, clamped."""
+        c, g = self.config, self.goal
+        assert g is not None
+        return g.inside(reading.wheel_positions[3:6])[0] \
+            and clamped_halves(self._world, reading, c.clamp_tolerance)[1]
 
     def evaluate(self, reading: SensorReading) -> Evaluation:
         c, w = self.config, self.config.rewards
@@ -226,15 +263,16 @@ class EnterTurnTask(DriveTask[EnterTurnConfig, TurnGoal]):
         failure = self.failure()
         assert self.goal is not None
         right, other = self.goal.reached(self.front(), c.target_tolerance)
-        success = not failure and right
-        wrong = not failure and not success and other
+        wrong = not failure and other and not right
+        ready = not failure and not wrong and c.success_rule == "held" and self.in_outlet(reading)
+        success = self.outcome.update(c, reading.time, not failure and right, ready)
         assert reading.image is not None
         terms = {"progress": rewards.progress(self._previous, d, w.progress),
                  "spread": rewards.image_spread(reading.image, w.spread),
                  "end": rewards.end_reward(success, wrong, w.end)}
         self._previous = d
         return Evaluation(terms, success or wrong or bool(failure), success, wrong, travelled,
-                          failure, {"distance_to_target": d})
+                          failure, {"distance_to_target": d, "success_thesis": self.outcome.thesis})
 
 
 def tip_ahead_of_roll(robot: RobotConfig, diameter: float) -> float:

@@ -10,8 +10,11 @@ starts clamped 0.4 m into the lead-in (roll joint), rolled 2·tolerance … π a
 Observation: ``state`` adds θ (front roll, the §4.2 "relative rotation on the Z axis of the front
 of the robot with respect to the pipe"), the back half's roll and the clamping distances;
 ``goal`` is θ_g. Reward (eq. 4.1): ``clamp`` = −‖p0 − p2‖⁴, ``angle`` = −4·|θ − θ_g|.
-Success (terminates): |θ − θ_g| < ``tolerance_deg`` (5°, §4.2) — the front only, as in the thesis,
-or both halves with ``success_halves="both"``. Actions (§4.2): ``6`` joint setpoints, or ``5+1``:
+Success (terminates), by ``success_rule``: ``held`` (default) — the roll within ``tolerance_deg``
+with both V's clamped (:func:`~piratenav.envs.common.clamped_halves`), without a break for
+``hold_seconds`` (0.5 s): the clamped, rolled robot the next option starts from; ``thesis`` —
+|θ − θ_g| < ``tolerance_deg`` (5°, §4.2) at one step. The roll is the front's, as in the thesis,
+or both halves' with ``success_halves="both"``. Actions (§4.2): ``6`` joint setpoints, or ``5+1``:
 ``bend_1`` velocity-driven (forced clamping, §6.5) and five setpoints; wheels held at 0.
 """
 
@@ -29,7 +32,7 @@ from piratenav.envs.actions import ActionMap, rotate_action_map
 from piratenav.envs.base import Episode, Evaluation, PirateEnv, StateField, Task
 from piratenav.envs.config import EnvConfig
 from piratenav.envs.back_turn import exit_port
-from piratenav.envs.common import bend_spec, scenario_bend
+from piratenav.envs.common import HeldSuccess, bend_spec, clamped_halves, scenario_bend
 from piratenav.envs.scenarios import NetworkSpec, StraightStart, turn_roll
 from piratenav.pipes.network import PipeNetwork
 from piratenav.robot import names as N
@@ -46,6 +49,8 @@ class RotateConfig(EnvConfig):
 
     action_space: Literal["6", "5+1"] = "5+1"
     max_episode_seconds: float = Field(default=20.0, gt=0.0, le=3600.0)
+    #: ``held``: the roll must stay within the tolerance, both V's clamped, this long (s).
+    hold_seconds: float = Field(default=0.5, ge=0.0, le=10.0)
     goal_mode: Literal["bend", "uniform"] = "bend"
     #: §4.2: the subgoal is reached within 5°.
     tolerance_deg: float = Field(default=5.0, gt=0.0, le=90.0)
@@ -111,9 +116,12 @@ class RotateTask(Task[RotateConfig, RollGoal]):
         return (abs(rewards.wrap_angle(reading.front.roll - g)),
                 abs(rewards.wrap_angle(self.back_roll(reading) - g)))
 
+    def on_attach(self) -> None:
+        self.outcome = HeldSuccess()
+
     def measures(self, reading: SensorReading) -> dict[str, float]:
         front, back = self.errors(reading)
-        return {"roll_error": front, "roll_error_back": back}
+        return {"roll_error": front, "roll_error_back": back, "success_thesis": False}
 
     def evaluate(self, reading: SensorReading) -> Evaluation:
         c, w = self.config, self.config.rewards
@@ -121,13 +129,17 @@ class RotateTask(Task[RotateConfig, RollGoal]):
         front, back = self.errors(reading)
         travelled = self.track(reading)
         failure = self.failure()
-        reached = front < c.tolerance and (c.success_halves == "front" or back < c.tolerance)
-        success = not failure and reached
+        reached = not failure and front < c.tolerance \
+            and (c.success_halves == "front" or back < c.tolerance)
+        ready = reached and c.success_rule == "held" \
+            and all(clamped_halves(self._world, reading, c.clamp_tolerance))
+        success = self.outcome.update(c, reading.time, reached, ready)
         terms = {"clamp": rewards.clamping(reading.wheel_positions[0], reading.wheel_positions[2],
                                            w.clamp),
                  "angle": rewards.roll_error(reading.front.roll, self.goal.roll, w.angle)}
         return Evaluation(terms, success or bool(failure), success, False, travelled, failure,
-                          {"roll_error": front, "roll_error_back": back})
+                          {"roll_error": front, "roll_error_back": back,
+                           "success_thesis": self.outcome.thesis})
 
 
 class RotateEnv(PirateEnv[RotateConfig]):
