@@ -44,7 +44,7 @@ def test_enter_turn_option_right_and_wrong_target(tee_world) -> None:
     world, sensors = tee_world
     net = world.network
     bend = first_bend(net)
-    task = EnterTurnTask(EnterTurnConfig(goal="binary"))
+    task = EnterTurnTask(EnterTurnConfig(goal="binary", success_rule="thesis"))
     goal = task.goal_for(net, bend, goal="left")
     assert goal.binary == "left"
     arc_past = lambda r: 0.5 * math.pi * r + 0.225 - r  # noqa: E731  front tip on the target
@@ -67,7 +67,7 @@ def test_enter_turn_goal_none_accepts_either_outlet(tee_world) -> None:
     world, sensors = tee_world
     net = world.network
     bend = first_bend(net)
-    task = EnterTurnTask(EnterTurnConfig(goal="none"))
+    task = EnterTurnTask(EnterTurnConfig(goal="none", success_rule="thesis"))
     assert "goal" not in task.observation_space.spaces
     ports = outlets(net, bend)
     path = turn_path(net, bend, ports[1])
@@ -120,7 +120,7 @@ def test_back_turn_success_once_out_of_the_bend() -> None:
     sensors = Sensors(world)
     net = world.network
     bend = first_bend(net)
-    task = BackTurnTask(BackTurnConfig())
+    task = BackTurnTask(BackTurnConfig(success_rule="thesis"))
     goal = task.goal_for(net, bend)
     path = turn_path(net, bend, goal.port)
     arc = 0.5 * math.pi * path.radius
@@ -133,7 +133,7 @@ def test_back_turn_success_once_out_of_the_bend() -> None:
 def test_rotate_success_within_tolerance() -> None:
     world = build_world(preset("corner", lead_in=5, lead_out=1))
     sensors = Sensors(world)
-    task = RotateTask(RotateConfig())
+    task = RotateTask(RotateConfig(success_rule="thesis"))
     cases = ((1.0, True), (1.0 + math.radians(4.0), True), (1.0 + math.radians(8), False))
     for roll, success in cases:
         apply_start(world, StraightStart(2, 0.1, roll))
