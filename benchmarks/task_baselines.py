@@ -27,6 +27,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import platform
 import sys
 import time
@@ -276,6 +277,16 @@ def markdown(doc: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def cpu_name() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
 def parse_policies(items: Sequence[str]) -> dict[str, str]:
     out: dict[str, str] = {}
     for item in items:
@@ -314,7 +325,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     command = "MUJOCO_GL=egl .venv/bin/python benchmarks/task_baselines.py " + " ".join(
         sys.argv[1:] if argv is None else argv)
     doc = {"command": command.strip(),
-           "machine": f"{platform.machine()}, {platform.processor() or '?'}, Python "
+           "machine": f"{cpu_name()} ({os.cpu_count()} cores), Python "
                       f"{platform.python_version()}, MuJoCo {mujoco.__version__}",
            "seeds": f"eval_seed({args.seed}, k) = 2*(({args.seed}<<32)|k)+1, "
                     f"k=0..{args.episodes - 1}",

@@ -1,0 +1,52 @@
+"""The task-baselines benchmark runs end to end on one episode and writes its table."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+
+SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "task_baselines.py"
+
+
+@pytest.fixture(scope="module")
+def bench():
+    spec = importlib.util.spec_from_file_location("task_baselines", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_runs_with_one_episode(bench, tmp_path: Path, capsys) -> None:
+    out = tmp_path / "tb"
+    assert bench.main(["--episodes", "1", "--screen", "1", "--agents", "clamp-drive,rotate",
+                       "--json", "--out", str(out)]) == 0
+    doc = json.loads(out.with_suffix(".json").read_text())
+    assert json.loads(capsys.readouterr().out) == doc
+    clamp = doc["tasks"]["clamp-drive"]["baselines"]
+    # the shipped clamp drive is the learned row
+    assert list(clamp) == ["random", "constant", "scripted", "learned (mean)",
+                           "learned (sampled)"]
+    assert list(doc["tasks"]["rotate"]["baselines"]) == ["random", "constant", "scripted"]
+    for b in clamp.values():
+        assert b["episodes"] == 1 and 0.0 <= b["held"] <= b["thesis"] <= 1.0
+    assert clamp["constant"]["action"] in clamp["constant"]["screened"]
+    md = out.with_suffix(".md").read_text()
+    assert "## rotate (`piratenav/Rotate-v0`)" in md and "learned (sampled)" in md
+
+
+def test_bad_policy_argument_is_one_line(bench, capsys) -> None:
+    assert bench.main(["--policy", "spin=x.zip"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and "--policy" in err and err.count("\n") == 1
+
+
+def test_constants_fit_every_action_space(bench) -> None:
+    from piratenav.envs import ENVS
+
+    for cls in ENVS.values():
+        env = cls()
+        for name, action in bench.constants(env).items():
+            assert env.action_space.contains(action), name
