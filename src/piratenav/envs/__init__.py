@@ -36,7 +36,9 @@ field                   size  bounds       unit    meaning
 bounds ±2); Rotate ``goal_roll`` (1, rad, [−π, π]).
 
 ``info`` carries ``reward_<term>`` for every reward term (their sum is the reward),
-``success``, ``wrong_target``, ``distance`` (m travelled by the front tip along the pipe),
+``success`` (under the config's ``success_rule``: ``held``, the default, the goal reached with
+the robot clamped; ``thesis``, the thesis's instant), ``success_thesis`` (the thesis's success was
+met), ``wrong_target``, ``distance`` (m travelled by the front tip along the pipe),
 ``element`` (index of the element the front tip is in), ``exploration`` (% of the network's
 elements visited, §5.1.4), ``failure``, ``roll``, ``sim_time``, ``steps`` and the task's measures.
 See ``src/piratenav/envs/README.md`` for actions, rewards, scenarios and options.
