@@ -2,7 +2,8 @@
 (issue #13): the rows every learned figure stands beside.
 
     MUJOCO_GL=egl .venv/bin/python benchmarks/task_baselines.py [--episodes N] [--seed S]
-        [--screen K] [--agents A,B] [--policy AGENT=PATH ...] [--json] [--out results/task_baselines]
+        [--screen K] [--agents A,B] [--policy AGENT=PATH ...] [--json]
+        [--out results/task_baselines]
 
 For each task of :data:`piratenav.tasks.TASKS`, on the same fresh evaluation seeds
 (:func:`piratenav.rl.envs.eval_seed` ``(S, k)``: odd, never a training episode's) and with domain
@@ -87,12 +88,15 @@ def constants(env: PirateEnv) -> dict[str, np.ndarray]:
     """The constant actions tried on ``env``'s action space, by name."""
     zeros = np.zeros(env.action_space.shape, np.float32)
     if not env.task.action_map.wheels:  # Rotate: the roll joint is the lever
+        def rolled(roll: float) -> np.ndarray:
+            return action_of(env, {**stance(), N.ROLL: roll}, 1.0, 0.0)
+
         return {"zeros": zeros,
                 "clamp full, joints 0": action_of(env, {}, 1.0, 0.0),
-                "clamp stance": action_of(env, stance(), 1.0, 0.0),
-                "clamp stance, roll +π/2": action_of(env, {**stance(), N.ROLL: math.pi / 2}, 1.0, 0.0),
-                "clamp stance, roll −π/2": action_of(env, {**stance(), N.ROLL: -math.pi / 2}, 1.0, 0.0),
-                "clamp stance, roll π": action_of(env, {**stance(), N.ROLL: math.pi}, 1.0, 0.0)}
+                "clamp stance": rolled(0.0),
+                "clamp stance, roll +π/2": rolled(math.pi / 2),
+                "clamp stance, roll −π/2": rolled(-math.pi / 2),
+                "clamp stance, roll π": rolled(math.pi)}
     return {"zeros": zeros,
             "wheels full, clamp full, joints 0": action_of(env, {}, 1.0, 1.0),
             "clamp stance, wheels full": action_of(env, stance(), 1.0, 1.0),
@@ -246,9 +250,10 @@ def markdown(doc: dict[str, Any]) -> str:
              f"Reproduce: `{doc['command']}`  ",
              f"Machine: {doc['machine']}; evaluation seeds `{doc['seeds']}`; constants picked on "
              f"`{doc['screen_seeds']}`; wall {doc['wall_s']} s.", "",
-             "Success under `held` (the default: the state the next option starts from — clamped, "
-             "Rotate's roll held 0.5 s with both V's clamped) and under `thesis` (the thesis's "
-             "instantaneous definitions), on the same episodes. Domain randomisation on.", ""]
+             "Success under `held` (the default: the state the next option starts from — "
+             "clamped, Rotate's roll held 0.5 s with both V's clamped) and under `thesis` (the "
+             "thesis's instantaneous definitions), on the same episodes. Domain randomisation "
+             "on.", ""]
     for agent, task in doc["tasks"].items():
         base = task["baselines"]
         lines += [f"## {agent} (`{task['env_id']}`)", "",
@@ -329,7 +334,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                       f"{platform.python_version()}, MuJoCo {mujoco.__version__}",
            "seeds": f"eval_seed({args.seed}, k) = 2*(({args.seed}<<32)|k)+1, "
                     f"k=0..{args.episodes - 1}",
-           "screen_seeds": f"eval_seed({args.seed}, k), k={SCREEN_FROM}..{SCREEN_FROM + args.screen - 1}",
+           "screen_seeds": f"eval_seed({args.seed}, k), "
+                           f"k={SCREEN_FROM}..{SCREEN_FROM + args.screen - 1}",
            "wall_s": round(time.perf_counter() - t0, 1), "tasks": tasks}
     text = json.dumps(doc, indent=1) + "\n"
     out = Path(args.out)
