@@ -18,12 +18,12 @@ import gymnasium as gym
 import mujoco
 
 import piratenav  # noqa: F401  (registers the environments)
+from piratenav.tasks import TASKS
 from piratenav.envs.baseline import success_rate
 from piratenav.io import atomic_write_text
 
 ROOT = Path(__file__).resolve().parents[1]
-IDS = ("piratenav/ClampDrive-v0", "piratenav/EnterTurn-v0", "piratenav/BackTurn-v0",
-       "piratenav/Rotate-v0")
+IDS = tuple(row.env_id for row in TASKS)
 FIRST_SEED = 10**6
 
 
