@@ -325,24 +325,33 @@ def main(argv: Sequence[str] | None = None) -> int:
     log = (lambda m: print(m, file=sys.stderr, flush=True)) if args.json else \
         (lambda m: print(m, flush=True))
     t0 = time.perf_counter()
-    tasks = {a: run_task(agent_task(a), args.episodes, args.seed, args.screen, policies.get(a), log)
-             for a in agents}
     command = "MUJOCO_GL=egl .venv/bin/python benchmarks/task_baselines.py " + " ".join(
         sys.argv[1:] if argv is None else argv)
-    doc = {"command": command.strip(),
+    tasks: dict[str, Any] = {}
+    doc: dict[str, Any] = {}
+    for a in agents:  # the files after every task: a long run killed keeps what it measured
+        tasks[a] = run_task(agent_task(a), args.episodes, args.seed, args.screen,
+                            policies.get(a), log)
+        doc = write(args, command.strip(), time.perf_counter() - t0, tasks)
+    print(json.dumps(doc, indent=1) if args.json else markdown(doc))
+    return 0
+
+
+def write(args: argparse.Namespace, command: str, wall: float, tasks: dict[str, Any]
+          ) -> dict[str, Any]:
+    """Write ``OUT.json`` and ``OUT.md`` of the tasks measured so far; the document."""
+    doc = {"command": command,
            "machine": f"{cpu_name()} ({os.cpu_count()} cores), Python "
                       f"{platform.python_version()}, MuJoCo {mujoco.__version__}",
            "seeds": f"eval_seed({args.seed}, k) = 2*(({args.seed}<<32)|k)+1, "
                     f"k=0..{args.episodes - 1}",
            "screen_seeds": f"eval_seed({args.seed}, k), "
                            f"k={SCREEN_FROM}..{SCREEN_FROM + args.screen - 1}",
-           "wall_s": round(time.perf_counter() - t0, 1), "tasks": tasks}
-    text = json.dumps(doc, indent=1) + "\n"
+           "wall_s": round(wall, 1), "tasks": tasks}
     out = Path(args.out)
-    atomic_write_text(out.with_suffix(".json"), text)
+    atomic_write_text(out.with_suffix(".json"), json.dumps(doc, indent=1) + "\n")
     atomic_write_text(out.with_suffix(".md"), markdown(doc))
-    print(text if args.json else markdown(doc))
-    return 0
+    return doc
 
 
 if __name__ == "__main__":
