@@ -113,7 +113,9 @@ def constants(env: PirateEnv) -> dict[str, np.ndarray]:
 def configuration(env: PirateEnv, info: dict[str, Any]) -> list[str]:
     """The configuration groups an episode belongs to (Table 6.4 style), from its reset
     ``info`` and network."""
-    groups = [f"start {start_direction(env)}", "wide" if info.get("wide") else "nominal"]
+    groups = [f"start {start_direction(env)}"]
+    if "wide" in info:
+        groups.append("wide" if info["wide"] else "nominal")
     if "reducer" in info:
         groups.append("reducer" if info["reducer"] else "no reducer")
     if "bend" in info:
