@@ -126,7 +126,8 @@ def scripted_rotate(run: BaselineRun) -> str:
     ctl.wait(run.config.settle_time)
     ctl.clamp("both")
     ctl.roll_to(float(run.episode.goal.roll))
-    ctl.wait(0.2)
+    # the task counts a roll once it has been held (``hold_seconds``): wait that long, and a margin
+    ctl.wait(run.env.config.hold_seconds + 0.2)
     return "roll done"
 
 
