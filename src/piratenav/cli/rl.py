@@ -1,5 +1,6 @@
-"""``piratenav train | eval | export | plot``: PPO training of a sub-policy, its evaluation, its
-ONNX export, its plots (piratenav.rl)."""
+"""``piratenav train | eval | export | plot | demos``: PPO training of a sub-policy (from carried
+weights, through a curriculum, after cloning demonstrations), its evaluation, its ONNX export,
+its plots, and the operator's demonstrations (piratenav.rl)."""
 
 from __future__ import annotations
 
@@ -8,7 +9,14 @@ import json
 from pathlib import Path
 from typing import Any
 
-from piratenav.cli.args import agent_name, assignments, positive_int, print_result, seed_int
+from piratenav.cli.args import (
+    agent_name,
+    assignments,
+    int_at_least,
+    positive_int,
+    print_result,
+    seed_int,
+)
 from piratenav.errors import InputError
 
 
@@ -16,7 +24,8 @@ def _overrides(args: argparse.Namespace) -> dict[str, Any]:
     """``--set`` items, then ``--seed``, ``--envs`` and ``--timesteps`` on top."""
     overrides = assignments(args.set)
     for key, flag in (("train.seed", "seed"), ("train.n_envs", "envs"),
-                      ("train.timesteps", "timesteps")):
+                      ("train.timesteps", "timesteps"), ("train.init_from", "init_from"),
+                      ("train.demos", "demos")):
         if getattr(args, flag, None) is not None:
             overrides[key] = getattr(args, flag)
     return overrides
@@ -35,7 +44,20 @@ def _cmd_train(args: argparse.Namespace) -> int:
     from piratenav.rl.train import CONFIG as RUN_CONFIG
     from piratenav.rl.train import train
 
+    from piratenav.rl.curriculum import CURRICULUM, load_curriculum, run_curriculum
+
+    if args.resume is not None and (Path(args.resume) / CURRICULUM).exists():
+        if args.config or args.set or args.curriculum or args.timesteps is not None:
+            raise InputError("--resume", "continues a curriculum run with its saved config and "
+                                         "curriculum; give only --resume DIR")
+        summary = run_curriculum(None, None, args.resume, resume=True,
+                                 progress=not args.no_progress)
+        print(json.dumps({"run": str(args.resume), **summary}))
+        return 0
     if args.resume is not None:
+        if args.curriculum is not None or args.init_from is not None or args.demos is not None:
+            raise InputError("--resume", "continues a run with its saved config; give only "
+                                         "--resume DIR (and optionally --timesteps N)")
         if args.config is not None:
             raise InputError("--config", "starts a new run from a config file; --resume continues "
                                          "a run with its saved config: give one of them")
@@ -59,8 +81,31 @@ def _cmd_train(args: argparse.Namespace) -> int:
                                       "--config FILE or --resume DIR")
         config = make_config(agent, _overrides(args), base=base)
         out = Path(args.out) if args.out else Path("runs") / f"{agent}-seed{config.train.seed}"
+        if args.curriculum is not None:
+            if args.timesteps is not None:
+                raise InputError("--timesteps", "a curriculum's steps give their own budgets")
+            summary = run_curriculum(config, load_curriculum(args.curriculum), out,
+                                     progress=not args.no_progress)
+            print(json.dumps({"run": str(out), **summary}))
+            return 0
         result = train(config, out, progress=not args.no_progress)
     print(json.dumps({"run": str(result.run_dir), **result.summary}))
+    return 0
+
+
+def _cmd_demos(args: argparse.Namespace) -> int:
+    from piratenav.rl.demos import record_demos
+
+    env_overrides = assignments(args.set, prefix="env.", command="demos")
+    manifest = record_demos(args.agent, args.episodes, args.out, seed=args.seed,
+                            env_overrides=env_overrides, max_attempts=args.max_attempts,
+                            log=None if args.json else print)
+    n = len(manifest["episodes"])
+    print_result(args.json, {k: v for k, v in manifest.items() if k != "episodes"} | {
+        "recorded": n, "out": str(args.out)},
+                 f"{args.agent}: {n} successful operator episodes of {manifest['attempts']} "
+                 f"tried in {args.out}; replayed through env.step, "
+                 f"{100 * manifest['replay_success_rate']:.0f}% succeed")
     return 0
 
 
@@ -105,7 +150,9 @@ def add_parsers(sub: Any, parser_class: type[argparse.ArgumentParser]) -> None:
     tr.add_argument("--config", type=Path, metavar="FILE",
                     help="start from a saved RunConfig JSON, e.g. tune's best_config.json or a "
                          "run's config.json; --set, --seed, --envs, --timesteps apply on top")
-    tr.add_argument("--timesteps", type=positive_int, help="total environment steps")
+    tr.add_argument("--timesteps", type=int_at_least(0, "an integer >= 0"),
+                    help="total environment steps (0: only clone --demos / carry --init-from "
+                         "and save the model)")
     tr.add_argument("--seed", type=seed_int, help="training seed (default 0)")
     tr.add_argument("--envs", type=positive_int, help="parallel environments (default 2)")
     tr.add_argument("--out", help="run directory (default runs/AGENT-seedN)")
@@ -114,8 +161,30 @@ def add_parsers(sub: Any, parser_class: type[argparse.ArgumentParser]) -> None:
                          "env.action_space=9, policy.model=lstm, hparams=previous (repeatable)")
     tr.add_argument("--resume", type=Path, metavar="DIR", help="continue the run in DIR from its "
                                                                "last checkpoint")
+    tr.add_argument("--init-from", metavar="RUN_OR_MODEL",
+                    help="start from another run's (or a model.zip's) weights and reward "
+                         "normalisation (§4.3.4)")
+    tr.add_argument("--curriculum", metavar="FILE_OR_NAME",
+                    help="train through a curriculum's steps, carrying weights (named: "
+                         "enter-turn, back-turn; or a JSON file)")
+    tr.add_argument("--demos", metavar="DIR",
+                    help="behaviour-clone the demonstrations in DIR (piratenav demos) before PPO")
     tr.add_argument("--no-progress", action="store_true", help="no progress bar")
     tr.set_defaults(func=_cmd_train)
+
+    de = sub.add_parser("demos", help="record the scripted operator's successful episodes in a "
+                                      "task's own observation and action space")
+    de.add_argument("agent", type=agent_name, help=f"one of {agents}")
+    de.add_argument("--episodes", type=positive_int, required=True,
+                    help="successful episodes to record")
+    de.add_argument("--out", type=Path, required=True, help="folder for the episodes and manifest")
+    de.add_argument("--seed", type=seed_int, default=0, help="seed of the episode stream (default 0)")
+    de.add_argument("--max-attempts", type=positive_int,
+                    help="episodes to try at most (default 3 x --episodes + 5)")
+    de.add_argument("--set", action="append", metavar="env.KEY=VALUE",
+                    help="override an env option (repeatable)")
+    de.add_argument("--json", action="store_true", help="last line: one JSON object")
+    de.set_defaults(func=_cmd_demos)
 
     ev = sub.add_parser("eval", help="evaluate a policy on fresh-seed episodes")
     ev.add_argument("agent", type=agent_name, help=f"one of {agents}")

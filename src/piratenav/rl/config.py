@@ -6,7 +6,9 @@ A run is described by a :class:`RunConfig` whose groups are
   dotted for nested groups: ``env.action_space=9``, ``env.rewards.end=2000``),
 * ``ppo``     — PPO hyperparameters (``ppo.learning_rate``, ``ppo.gamma``, ...),
 * ``policy``  — the policy model of §4.3.5 (``policy.model=old-cnn|new-cnn|lstm``),
-* ``train``   — run mechanics (``train.timesteps``, ``train.n_envs``, ``train.seed``, ...),
+* ``train``   — run mechanics (``train.timesteps``, ``train.n_envs``, ``train.seed``, ...,
+  ``train.init_from`` and ``train.demos``: carried weights and demonstrations),
+* ``bc``      — behaviour cloning on ``train.demos`` before PPO (``bc.epochs``, ...),
 * ``tune``    — population based training (``piratenav tune``, :mod:`piratenav.rl.tune`): the
   population, the perturbation interval and the search space, Table 5.1 by default
   (``tune.population=6``, ``tune.space.ppo.gamma=0.8:0.99``, ``tune.space.ppo.ent_coef=off``;
@@ -93,7 +95,8 @@ class PolicyConfig(FrozenModel):
 class TrainConfig(FrozenModel):
     """Run mechanics."""
 
-    timesteps: int = Field(default=1_000_000, ge=1, le=10**10)
+    #: 0 trains nothing: the run saves its starting model (after ``init_from`` / ``demos``).
+    timesteps: int = Field(default=1_000_000, ge=0, le=10**10)
     #: Parallel environments (subprocesses when > 1).
     n_envs: int = Field(default=2, ge=1, le=64)
     seed: int = Field(default=0, ge=0, le=2**31 - 1)
@@ -111,6 +114,22 @@ class TrainConfig(FrozenModel):
     stop_success_rate: float = Field(default=0.0, ge=0.0, le=1.0)
     #: Window (episodes) of that success rate.
     success_window: int = Field(default=200, ge=1, le=100_000)
+    #: Start from this run's (or model.zip's) weights and reward normalisation (§4.3.4's
+    #: carried weights; :mod:`piratenav.rl.curriculum`).
+    init_from: str | None = None
+    #: Pre-train by behaviour cloning on the demonstrations in this folder
+    #: (``piratenav demos``; :mod:`piratenav.rl.bc`).
+    demos: str | None = None
+
+
+class BCConfig(FrozenModel):
+    """Behaviour cloning before PPO (``train.demos``, :mod:`piratenav.rl.bc`)."""
+
+    epochs: int = Field(default=10, ge=1, le=1000)
+    batch_size: int = Field(default=256, ge=2, le=65536)
+    learning_rate: float = Field(default=3e-4, gt=0.0, le=1e-1)
+    #: Weight of the value head's regression on the demonstrations' discounted returns.
+    value_coef: float = Field(default=0.5, ge=0.0, le=100.0)
 
 
 # ----------------------------------------------------------------------------- PBT search space
@@ -355,6 +374,7 @@ class RunConfig(FrozenModel):
     ppo: PPOConfig = PPOConfig()
     policy: PolicyConfig = PolicyConfig()
     train: TrainConfig = TrainConfig()
+    bc: BCConfig = BCConfig()
     #: PBT's settings and search space (absent from older config files: the defaults).
     tune: TuneConfig = TuneConfig()
 
@@ -407,7 +427,7 @@ def parse_assignment(text: str) -> tuple[str, Any]:
     return key.strip(), parse_value(value)
 
 
-_GROUPS = {"ppo": PPOConfig, "policy": PolicyConfig, "train": TrainConfig}
+_GROUPS = {"ppo": PPOConfig, "policy": PolicyConfig, "train": TrainConfig, "bc": BCConfig}
 _TUNE_SCALARS = ("population", "perturbation_interval")
 
 
@@ -461,7 +481,7 @@ def make_config(agent: str, overrides: dict[str, Any] | None = None,
         data: dict[str, Any] = {
             "agent": agent, "hparams": hparams, "env": {},
             "ppo": dict(TABLE_6_1[hparams][agent]),
-            "policy": {"model": row.default_model}, "train": {}, "tune": {}}
+            "policy": {"model": row.default_model}, "train": {}, "bc": {}, "tune": {}}
     else:
         data = base.model_dump(mode="json")
         if "hparams" in overrides:
@@ -483,7 +503,8 @@ def make_config(agent: str, overrides: dict[str, Any] | None = None,
             _set_tune(data, key, rest, value)
         else:
             raise InputError(key, "unknown option; allowed: hparams, env.<env option>, "
-                                  "ppo.<field>, policy.<field>, train.<field>, tune.<field>")
+                                  "ppo.<field>, policy.<field>, train.<field>, bc.<field>, "
+                                  "tune.<field>")
     try:
         config = RunConfig(**data)
     except ValidationError as err:

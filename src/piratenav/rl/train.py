@@ -296,6 +296,14 @@ def train(config: RunConfig | None, run_dir: str | Path, resume: bool = False,
     else:
         model = algo(policy, venv, policy_kwargs=policy_kwargs, seed=config.train.seed,
                      device=config.train.device, verbose=verbose, **hyperparameters(config))
+        if config.train.init_from or config.train.demos:
+            from piratenav.rl.curriculum import warm_start
+
+            try:
+                warm_start(model, venv, config)
+            except BaseException:
+                venv.close()
+                raise
     session = run_dir / "logs" / f"session-{state['resume']}"
     model.set_logger(configure(str(session), ["csv", "tensorboard"] + (["stdout"] if verbose else [])))
     callback = _callbacks(run_dir, config, state, t0)

@@ -1,0 +1,241 @@
+"""Demonstrations: the scripted operator's successful episodes in a task's own observation and
+action space (``piratenav demos AGENT --episodes N --out DIR``).
+
+The operator (:mod:`piratenav.control`) writes ``ctrl`` every 0.01 s with its own controls —
+wheel speeds of either sign, servo targets, apex joints in position or velocity mode — while the
+env acts every ``control_dt`` through its :class:`~piratenav.envs.actions.ActionMap`. Each env
+step's action is the inverse of the map applied to the operator's controls, averaged over the
+operator ticks of that step and clipped to [−1, 1]:
+
+* a servo joint's setpoint ``a = target / range`` (the target the operator's servo is given);
+* a velocity-driven clamp joint ``a = 2 v / clamp_max_speed − 1`` with ``v`` the operator's apex
+  velocity, or, while the operator holds that joint by its servo, the closing speed
+  ``(target − q) / control_dt`` (the map can only close the V, never open it);
+* wheels ``a = v / wheel_max_speed`` (the ``forward`` rule drives ``|v|``; ``sign`` adds the
+  mean wheel speed's sign as the direction action).
+
+The observations are the task's own, with ``previous_action`` the derived action of the step
+before. Each recorded episode is then replayed through ``env.step`` from its seed, and the
+manifest reports the share that also succeeds on replay: the honest measure of how well the
+derived actions reproduce the operator.
+
+A folder holds ``episode-NNNN.npz`` (``obs_<key>`` arrays of the observation, ``actions``,
+``rewards``; every file written atomically) and ``manifest.json`` (the agent, env config, seeds,
+steps, returns and replay outcome of each episode). Episode seeds are training-space seeds
+(:func:`piratenav.rl.envs.train_seed`) of a stream no training session draws, so evaluation
+never sees a demonstrated scenario.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from piratenav.errors import InputError
+from piratenav.io import atomic_write_bytes, atomic_write_text
+
+MANIFEST = "manifest.json"
+#: The demonstrations' seed stream: the last env index of the last resume of run seed S.
+_DEMO_ENV_INDEX = 63
+_DEMO_RESUME = 4095
+
+
+def demo_seed(seed: int, k: int) -> int:
+    """Seed of demonstration attempt ``k`` for ``--seed`` ``seed``."""
+    from piratenav.rl.envs import train_seed
+
+    return train_seed(seed, _DEMO_RESUME, _DEMO_ENV_INDEX, k)
+
+
+def operator_action(action_map: Any, world: Any, dt: float) -> np.ndarray:
+    """The normalised action ``action_map`` would need to reproduce the ``ctrl`` the operator
+    wrote for the current tick (see the module doc), clipped to [−1, 1]."""
+    from piratenav.envs.actions import joint_ranges
+    from piratenav.robot import names as N
+
+    robot = world.robot
+    ctrl = world.data.ctrl
+    out: list[float] = []
+    if action_map.clamp_joint is not None:
+        j = action_map.clamp_joint
+        if world.clamp_mode(j) == "velocity":
+            v = float(ctrl[N.APEX_VELOCITY_CTRL[j]])
+        else:
+            k = N.JOINT_INDEX[j]
+            q = float(world.data.qpos[world.joint_qpos[k]])
+            v = max(0.0, (float(ctrl[N.SERVO_CTRL][k]) - q) / dt)
+        out.append(2.0 * v / robot.clamp_max_speed - 1.0)
+    ranges = joint_ranges(robot)
+    for j in action_map.servo_joints:
+        i = N.JOINT_INDEX[j]
+        out.append(float(ctrl[N.SERVO_CTRL][i]) / ranges[i])
+    if action_map.wheels:
+        v = np.asarray(ctrl[N.WHEEL_CTRL])[list(action_map.wheels)] / robot.wheel_max_speed
+        if action_map.wheel_rule == "forward":
+            v = np.abs(v)
+        out.extend(float(x) for x in v)
+        if action_map.wheel_rule == "sign":
+            out.append(1.0 if float(np.mean(v)) >= 0.0 else -1.0)
+    return np.clip(np.asarray(out, dtype=np.float32), -1.0, 1.0)
+
+
+@dataclass
+class Recording:
+    """One operator episode as env steps: observations ``obs[t]`` and the actions taken from
+    them; ``rewards[t]`` the task's reward of step t."""
+
+    obs: list[dict[str, np.ndarray]] = field(default_factory=list)
+    actions: list[np.ndarray] = field(default_factory=list)
+    rewards: list[float] = field(default_factory=list)
+    success: bool = False
+    ended_by: str = ""
+
+
+def _make_run_class() -> type:
+    from piratenav.envs.baseline import TASK_ENDED, BaselineRun
+
+    class DemoRun(BaselineRun):
+        """A baseline run that records every env step in the task's spaces."""
+
+        def __init__(self, *args: Any, **kwargs: Any) -> None:
+            super().__init__(*args, **kwargs)
+            self.recording = Recording()
+            self._ticks: list[np.ndarray] = []
+
+        def controller(self, order: list[int]) -> Any:
+            ctl = super().controller(order)
+            ctl.monitor.hooks.clear()  # one hook does the task's evaluation and the recording
+            ctl.monitor.add_hook(self._tick, 1)
+            return ctl
+
+        def _tick(self, world: Any) -> str | None:
+            task = self.env.task
+            self._ticks.append(operator_action(task.action_map, world, self.env.config.control_dt))
+            if len(self._ticks) < self._every:
+                return None
+            action = np.clip(np.mean(self._ticks, axis=0), -1.0, 1.0).astype(np.float32)
+            self._ticks.clear()
+            reading = self.env.sensors.read()
+            self.last = task.evaluate(reading)
+            self.reward += self.last.reward
+            rec = self.recording
+            rec.actions.append(action)
+            rec.rewards.append(float(self.last.reward))
+            task.previous_action = action
+            if self.last.terminated:
+                rec.success = bool(self.last.success)
+                return TASK_ENDED
+            if len(rec.actions) >= self.env.config.max_steps:
+                return "time limit"
+            rec.obs.append(task.observe(reading))
+            return None
+
+    return DemoRun
+
+
+def record_episode(env: Any, seed: int) -> Recording:
+    """Reset ``env`` (unwrapped) with ``seed`` and record its task's scripted baseline."""
+    from piratenav.control import RunStopped, ScriptedConfig
+    from piratenav.tasks import task_of_env
+
+    baseline = task_of_env(env).load("baseline")
+    obs, _ = env.reset(seed=seed)
+    run = _make_run_class()(env, ScriptedConfig(jam_time=env.config.max_episode_seconds))
+    run.recording.obs.append(obs)
+    try:
+        run.recording.ended_by = baseline(run)
+    except RunStopped as stop:
+        run.recording.ended_by = stop.reason
+    rec = run.recording
+    del rec.obs[len(rec.actions):]
+    return rec
+
+
+def replay(env: Any, seed: int, actions: np.ndarray) -> bool:
+    """Whether ``actions`` through ``env.step`` from ``seed`` succeed."""
+    env.reset(seed=seed)
+    for a in actions:
+        _, _, terminated, truncated, info = env.step(a)
+        if terminated or truncated:
+            return bool(info.get("success", False))
+    return False
+
+
+def _npz(rec: Recording) -> bytes:
+    arrays = {f"obs_{k}": np.stack([o[k] for o in rec.obs]) for k in rec.obs[0]}
+    arrays["actions"] = np.stack(rec.actions).astype(np.float32)
+    arrays["rewards"] = np.asarray(rec.rewards, dtype=np.float32)
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **arrays)
+    return buf.getvalue()
+
+
+def record_demos(agent: str, episodes: int, out: str | Path, seed: int = 0,
+                 env_overrides: dict[str, Any] | None = None, max_attempts: int | None = None,
+                 log: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Record ``episodes`` successful operator episodes of ``agent`` into ``out`` (trying at most
+    ``max_attempts`` seeds, default 3·episodes + 5) and return the manifest."""
+    import gymnasium as gym
+
+    from piratenav.rl.config import make_config
+
+    config = make_config(agent, {f"env.{k}": v for k, v in (env_overrides or {}).items()})
+    out = Path(out)
+    if (out / MANIFEST).exists():
+        raise InputError("--out", f"{out} already holds demonstrations; choose another --out")
+    env = gym.make(config.env_id, **config.env).unwrapped
+    attempts = max_attempts or 3 * episodes + 5
+    rows: list[dict[str, Any]] = []
+    k = 0
+    try:
+        while len(rows) < episodes and k < attempts:
+            s = demo_seed(seed, k)
+            k += 1
+            rec = record_episode(env, s)
+            if not rec.success or not rec.actions:
+                continue
+            actions = np.stack(rec.actions)
+            name = f"episode-{len(rows):04d}.npz"
+            atomic_write_bytes(out / name, _npz(rec))
+            ok = replay(env, s, actions)
+            rows.append({"file": name, "seed": s, "steps": len(actions),
+                         "return": round(float(sum(rec.rewards)), 3), "replay_success": ok})
+            if log is not None:
+                log(f"episode {len(rows)}/{episodes}: seed {s}, {len(actions)} steps, "
+                    f"replay {'succeeds' if ok else 'fails'}")
+    finally:
+        env.close()
+    manifest = {"agent": agent, "env_id": config.env_id, "env": dict(config.env),
+                "env_config": env.config.model_dump(mode="json"), "seed": seed,
+                "attempts": k, "episodes": rows, "operator_success_rate": round(len(rows) / max(k, 1), 4),
+                "replay_success_rate": round(float(np.mean([r["replay_success"] for r in rows])), 4)
+                if rows else 0.0}
+    atomic_write_text(out / MANIFEST, json.dumps(manifest, indent=1) + "\n")
+    return manifest
+
+
+def load_demos(folder: str | Path, agent: str, field: str = "--demos"
+               ) -> tuple[dict[str, Any], list[dict[str, np.ndarray]]]:
+    """(manifest, episodes) of a demonstrations folder for ``agent``; each episode a dict of
+    ``obs_*``, ``actions`` and ``rewards`` arrays. Problems are :class:`InputError` on ``field``."""
+    path = Path(folder) / MANIFEST
+    if not path.exists():
+        raise InputError(field, f"{folder} holds no {MANIFEST} (record one with piratenav demos)")
+    try:
+        manifest = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as err:
+        raise InputError(field, f"cannot read {path}: {err}") from None
+    if manifest.get("agent") != agent:
+        raise InputError(field, f"{folder} holds {manifest.get('agent')} demonstrations, not {agent}")
+    if not manifest.get("episodes"):
+        raise InputError(field, f"{folder} holds no episodes")
+    episodes = []
+    for row in manifest["episodes"]:
+        with np.load(Path(folder) / row["file"]) as data:
+            episodes.append({k: data[k] for k in data.files})
+    return manifest, episodes
