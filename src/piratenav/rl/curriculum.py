@@ -90,8 +90,10 @@ def carry_weights(model: Any, venv: Any, source: str | Path, field: str = FLAG) 
     if norm_path is not None and isinstance(venv, VecNormalize):
         with open(norm_path, "rb") as fh:
             saved = pickle.load(fh)
-        venv.ret_rms = saved.ret_rms
-        venv.obs_rms = saved.obs_rms
+        saved = vars(saved)  # an unpickled VecNormalize without its env answers no getattr
+        venv.ret_rms = saved["ret_rms"]
+        if saved.get("obs_rms") is not None:
+            venv.obs_rms = saved["obs_rms"]
 
 
 def warm_start(model: Any, venv: Any, config: RunConfig) -> None:

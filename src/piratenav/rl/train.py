@@ -312,6 +312,8 @@ def train(config: RunConfig | None, run_dir: str | Path, resume: bool = False,
         if remaining > 0:
             model.learn(total_timesteps=remaining, callback=callback, reset_num_timesteps=False,
                         progress_bar=progress, tb_log_name="tb")
+        else:  # train.timesteps=0: only the starting model (carried, cloned) is saved
+            callback.init_callback(model)
         if int(model.num_timesteps) > callback.last_ckpt or ckpt is None:
             callback.checkpoint()
         tmp = run_dir / f".model.zip.tmp-{os.getpid()}"
