@@ -47,6 +47,22 @@ def _normalised_rewards(episodes: list[dict[str, np.ndarray]], venv: Any, gamma:
     return [np.clip(e["rewards"] / scale, -venv.clip_reward, venv.clip_reward) for e in episodes]
 
 
+#: Env options that give an action its meaning: demonstrations must share them with the run.
+ACTION_OPTIONS = ("action_space", "forced_clamp", "clamp_joint", "control_dt")
+
+
+def _same_actions(manifest: dict[str, Any], config: RunConfig) -> None:
+    from piratenav.envs.config import parse_config
+    from piratenav.tasks import task
+
+    mine = parse_config(task(config.agent).load("config"), dict(config.env)).model_dump(mode="json")
+    theirs = manifest.get("env_config", {})
+    for key in ACTION_OPTIONS:
+        if key in mine and key in theirs and mine[key] != theirs[key]:
+            raise InputError("--demos", f"the demonstrations were recorded with env.{key}="
+                                        f"{theirs[key]}, this run has {mine[key]}")
+
+
 def pretrain(model: Any, venv: Any, config: RunConfig) -> dict[str, float]:
     """Clone ``config.train.demos`` into ``model.policy`` (see the module doc); returns the
     last epoch's mean negative log-likelihood and value loss."""
@@ -57,7 +73,8 @@ def pretrain(model: Any, venv: Any, config: RunConfig) -> dict[str, float]:
     if config.policy.model == "lstm":
         raise InputError("--demos", "behaviour cloning takes the feed-forward models "
                                     "(policy.model=old-cnn or new-cnn), not lstm")
-    _, episodes = load_demos(str(config.train.demos), config.agent)
+    manifest, episodes = load_demos(str(config.train.demos), config.agent)
+    _same_actions(manifest, config)
     policy = model.policy
     keys = list(policy.observation_space.spaces)
     missing = [k for k in keys if f"obs_{k}" not in episodes[0]]

@@ -1,0 +1,110 @@
+"""``piratenav demos``: the operator's successful episodes in the task's own spaces."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from piratenav.cli import main
+from piratenav.envs.actions import drive_action_map, rotate_action_map
+from piratenav.rl.demos import MANIFEST, demo_seed, load_demos, operator_action, record_demos
+from piratenav.rl.envs import eval_seed, is_eval_seed
+from piratenav.robot import names as N
+
+#: Short clamp-drive episodes the operator finishes (about 5 s of driving).
+DEMO_ENV = {"segment_length": [6, 6], "max_episode_seconds": 8.0}
+
+
+def test_demos_writes_successful_episodes_with_a_manifest(tmp_path: Path,
+                                                          capsys: pytest.CaptureFixture[str]
+                                                          ) -> None:
+    out = tmp_path / "demos"
+    assert main(["demos", "clamp-drive", "--episodes", "2", "--out", str(out), "--seed", "3",
+                 "--set", "env.segment_length=[6,6]", "--set", "env.max_episode_seconds=8",
+                 "--json"]) == 0
+    last = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert last["recorded"] == 2
+    manifest = json.loads((out / MANIFEST).read_text())
+    assert manifest["agent"] == "clamp-drive" and manifest["env"] == DEMO_ENV
+    assert manifest["env_config"]["max_episode_seconds"] == 8.0
+    rows = manifest["episodes"]
+    assert [r["file"] for r in rows] == ["episode-0000.npz", "episode-0001.npz"]
+    assert all(r["seed"] == demo_seed(3, k) for k, r in enumerate(rows))  # every try succeeded
+    assert not any(is_eval_seed(r["seed"]) for r in rows)
+    assert manifest["replay_success_rate"] == np.mean([r["replay_success"] for r in rows])
+    env = gym.make("piratenav/ClampDrive-v0", **DEMO_ENV)
+    _, episodes = load_demos(out, "clamp-drive")
+    for row, ep in zip(rows, episodes):
+        assert ep["actions"].shape == (row["steps"], 12) and ep["rewards"].shape == (row["steps"],)
+        assert np.all(np.abs(ep["actions"]) <= 1.0)
+        for key, space in env.observation_space.spaces.items():
+            assert ep[f"obs_{key}"].shape == (row["steps"], *space.shape)
+            assert ep[f"obs_{key}"].dtype == space.dtype
+        # previous_action in the state is the derived action of the step before
+        state = ep["obs_state"]
+        np.testing.assert_allclose(state[1:, 27:39], ep["actions"][:-1], atol=1e-6)
+        assert not state[0, 27:39].any()
+        assert ep["rewards"].sum() == pytest.approx(row["return"], abs=1e-2)
+    env.close()
+    # the same call again is refused rather than mixed in
+    assert main(["demos", "clamp-drive", "--episodes", "1", "--out", str(out)]) == 2
+    assert "already holds demonstrations" in capsys.readouterr().err
+
+
+def test_demos_recorded_episodes_replay(tmp_path: Path) -> None:
+    manifest = record_demos("clamp-drive", 1, tmp_path, seed=0, env_overrides=DEMO_ENV)
+    assert manifest["episodes"][0]["replay_success"]  # the straight drive is expressible
+    assert manifest["replay_success_rate"] == 1.0
+
+
+class _World:
+    """Just what :func:`operator_action` reads: robot limits, ctrl, clamp modes, joints."""
+
+    def __init__(self, ctrl: np.ndarray, mode: str = "velocity") -> None:
+        from piratenav.robot.model import RobotConfig
+
+        self.robot = RobotConfig()
+        self.data = type("D", (), {"ctrl": ctrl, "qpos": np.zeros(6)})()
+        self.joint_qpos = np.arange(6)
+        self.mode = mode
+
+    def clamp_mode(self, joint: str) -> str:
+        return self.mode
+
+
+@pytest.mark.parametrize("variant", ["9", "9-backward", "10", "12"])
+def test_operator_action_inverts_the_action_map(variant: str) -> None:
+    """Where the map can express the operator's ctrl, map(operator_action(ctrl)) == ctrl."""
+    rng = np.random.default_rng(0)
+    amap = drive_action_map(variant)
+    action = rng.uniform(-1, 1, amap.size).astype(np.float32)
+    world = _World(np.zeros(14))
+    world.data.ctrl = amap.ctrl(action, world)  # type: ignore[arg-type]
+    back = operator_action(amap, world, 0.05)
+    np.testing.assert_allclose(amap.ctrl(back, world), world.data.ctrl, atol=1e-5)  # type: ignore[arg-type]
+
+
+def test_operator_action_clips_what_the_map_cannot_express() -> None:
+    amap = rotate_action_map("5+1")
+    ctrl = np.zeros(14)
+    ctrl[N.SERVO_CTRL] = 10.0  # beyond every joint's range
+    world = _World(ctrl, mode="position")
+    a = operator_action(amap, world, 0.05)
+    assert a.shape == (6,) and np.all(a == 1.0)
+    ctrl[N.SERVO_CTRL] = -10.0  # a V the operator opens: the velocity clamp can only stop
+    assert np.all(operator_action(amap, world, 0.05) == -1.0)
+
+
+def test_load_demos_errors(tmp_path: Path) -> None:
+    from piratenav.errors import InputError
+
+    with pytest.raises(InputError, match="holds no manifest.json"):
+        load_demos(tmp_path, "clamp-drive")
+    (tmp_path / MANIFEST).write_text(json.dumps({"agent": "rotate", "episodes": []}))
+    with pytest.raises(InputError, match="holds rotate demonstrations"):
+        load_demos(tmp_path, "clamp-drive")
+    assert eval_seed(0, 0) != demo_seed(0, 0)
