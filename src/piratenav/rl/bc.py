@@ -86,10 +86,12 @@ def pretrain(model: Any, venv: Any, config: RunConfig) -> dict[str, float]:
     actions = np.concatenate([e["actions"] for e in episodes]).astype(np.float32)
     rewards = _normalised_rewards(episodes, venv, config.ppo.gamma)
     returns = np.concatenate([discounted_returns(r, config.ppo.gamma) for r in rewards])
-    for k, space in policy.observation_space.spaces.items():
-        if obs[k].shape[1:] != space.shape:
-            raise InputError("--demos", f"demonstrations' {k} has shape {obs[k].shape[1:]}, "
-                                        f"this run's {space.shape}")
+    try:  # SB3's own conversion (it transposes images to channels first)
+        policy.obs_to_tensor({k: obs[k][:1] for k in keys})
+    except ValueError:
+        shapes = {k: obs[k].shape[1:] for k in keys}
+        raise InputError("--demos", f"demonstrations of observation shapes {shapes}, not this "
+                                    f"run's") from None
     bc = config.bc
     torch.manual_seed(config.train.seed)
     rng = np.random.default_rng(config.train.seed)
@@ -104,7 +106,7 @@ def pretrain(model: Any, venv: Any, config: RunConfig) -> dict[str, float]:
         nll_sum = v_sum = 0.0
         for start in range(0, n, bc.batch_size):
             idx = order[start:start + bc.batch_size]
-            batch = {k: torch.as_tensor(obs[k][idx], device=device) for k in keys}
+            batch, _ = policy.obs_to_tensor({k: obs[k][idx] for k in keys})
             a = torch.as_tensor(actions[idx], device=device)
             g = torch.as_tensor(returns[idx], dtype=torch.float32, device=device)
             values, log_prob, _ = policy.evaluate_actions(batch, a)
@@ -115,8 +117,8 @@ def pretrain(model: Any, venv: Any, config: RunConfig) -> dict[str, float]:
             loss.backward()
             torch.nn.utils.clip_grad_norm_(params, config.ppo.max_grad_norm)
             optimizer.step()
-            nll_sum += float(nll) * len(idx)
-            v_sum += float(value_loss) * len(idx)
+            nll_sum += float(nll.detach()) * len(idx)
+            v_sum += float(value_loss.detach()) * len(idx)
         stats = {"nll": nll_sum / n, "value_loss": v_sum / n}
     policy.set_training_mode(False)
     return stats
