@@ -179,7 +179,7 @@ def test_shipped_card() -> None:
     ["train", "clamp-drive", "--set", "ppo.lr=1"],
     ["train", "clamp-drive", "--set", "noequals"],
     ["train", "clamp-drive", "--set", "env.action_space=7"],
-    ["train", "clamp-drive", "--timesteps", "0"],
+    ["train", "clamp-drive", "--timesteps", "-1"],  # 0 is valid: only the starting model
     ["train", "--resume", "/nonexistent/run"],
     ["train"],
     ["eval", "clamp-drive", "--policy", "/nonexistent/model.zip"],
