@@ -23,7 +23,7 @@ from piratenav.io import atomic_write_text
 from piratenav.rl.config import make_config
 from piratenav.rl.demos import record_demos
 from piratenav.rl.evaluate import evaluate
-from piratenav.rl.train import train
+from piratenav.rl.train import latest_checkpoint, train
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The env each agent is compared on: enter-turn with its clamp joint a servo and all six wheels,
@@ -101,10 +101,15 @@ def main() -> None:
             if method != "ppo":
                 over["train.demos"] = str(demo_dir)
             run_dir = args.work / f"{agent}-{method}"
-            start = make_config(agent, {**over, "train.timesteps": 0})
-            if not (run_dir / "model.zip").exists():
-                train(start, run_dir / "start", progress=False)
-                train(make_config(agent, over), run_dir, progress=False)
+            if not (run_dir / "start" / "model.zip").exists():
+                train(make_config(agent, {**over, "train.timesteps": 0}), run_dir / "start",
+                      progress=False)
+            last = run_dir / "checkpoints" / f"ckpt-{max(budgets):012d}"
+            if not last.exists():
+                if latest_checkpoint(run_dir) is not None:  # an interrupted call: go on
+                    train(None, run_dir, resume=True, timesteps=max(budgets), progress=False)
+                else:
+                    train(make_config(agent, over), run_dir, progress=False)
             for budget in budgets:
                 model = (run_dir / "start" / "model.zip" if budget == 0 else
                          run_dir / "checkpoints" / f"ckpt-{budget:012d}" / "model.zip")

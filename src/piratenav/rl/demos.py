@@ -22,8 +22,9 @@ derived actions reproduce the operator.
 A folder holds ``episode-NNNN.npz`` (``obs_<key>`` arrays of the observation, ``actions``,
 ``rewards``; every file written atomically) and ``manifest.json`` (the agent, env config, seeds,
 steps, returns and replay outcome of each episode). Episode seeds are training-space seeds
-(:func:`piratenav.rl.envs.train_seed`) of a stream no training session draws, so evaluation
-never sees a demonstrated scenario.
+(:func:`piratenav.rl.envs.train_seed`: env index 63 of session 4095 of run seed ``--seed``, a
+stream only a run's 4096th session would draw), so evaluation never sees a demonstrated
+scenario.
 """
 
 from __future__ import annotations
