@@ -54,7 +54,7 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "ppo_vs_demos")
     args = ap.parse_args()
     budgets = sorted(set(args.budgets))
-    step = min(b for b in budgets if b > 0)
+    step = min((b for b in budgets if b > 0), default=1)
     rows: list[dict[str, Any]] = []
     notes: dict[str, Any] = {}
     commands: list[str] = []
@@ -105,7 +105,7 @@ def main() -> None:
                 train(make_config(agent, {**over, "train.timesteps": 0}), run_dir / "start",
                       progress=False)
             last = run_dir / "checkpoints" / f"ckpt-{max(budgets):012d}"
-            if not last.exists():
+            if max(budgets) > 0 and not last.exists():
                 if latest_checkpoint(run_dir) is not None:  # an interrupted call: go on
                     train(None, run_dir, resume=True, timesteps=max(budgets), progress=False)
                 else:
