@@ -337,6 +337,14 @@ def train(config: RunConfig | None, run_dir: str | Path, resume: bool = False,
     else:
         model = algo(policy, venv, policy_kwargs=policy_kwargs, seed=config.train.seed,
                      device=config.train.device, verbose=verbose, **hyperparameters(config))
+        if config.train.init_from or config.train.demos:
+            from piratenav.rl.curriculum import warm_start
+
+            try:
+                warm_start(model, venv, config)
+            except BaseException:
+                venv.close()
+                raise
     session = run_dir / "logs" / f"session-{state['resume']}"
     model.set_logger(configure(str(session), ["csv", "tensorboard"] + (["stdout"] if verbose else [])))
     callback = _callbacks(run_dir, config, state, t0)
@@ -350,6 +358,8 @@ def train(config: RunConfig | None, run_dir: str | Path, resume: bool = False,
         if remaining > 0:
             model.learn(total_timesteps=remaining, callback=run_callbacks, reset_num_timesteps=False,
                         progress_bar=progress, tb_log_name="tb")
+        else:  # train.timesteps=0: only the starting model (carried, cloned) is saved
+            callback.init_callback(model)
         if int(model.num_timesteps) > callback.last_ckpt or ckpt is None:
             callback.checkpoint()
         tmp = run_dir / f".model.zip.tmp-{os.getpid()}"
