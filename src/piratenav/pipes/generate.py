@@ -261,14 +261,27 @@ def _closed(config: NetworkConfig, rng: np.random.Generator) -> NetworkBuilder:
     tees first (two loops); tees outside loops are ``p_transversal`` transversal (§5.3.4)."""
     builder, ref, _ = _start(config, rng)
     ref = _segment(builder, config, rng, ref, config.first_length, done=1)
-    loops = config.loops if config.loops != "random" else int(rng.integers(1, 3))
-    _branch_or_close(builder, config, rng, ref, loops)
+    orientation, loops = first_tee(config, rng)
+    _branch_or_close(builder, config, rng, ref, loops, orientation)
     return builder
 
 
-def _branch_or_close(builder: NetworkBuilder, config: NetworkConfig, rng: np.random.Generator,
-                     ref: PortRef, loops: int) -> None:
+def first_tee(config: NetworkConfig, rng: np.random.Generator) -> tuple[TeeOrientation, int]:
+    """(orientation of the first tee, number of loops) of a closed network (§5.1.3, §5.3.4): a
+    longitudinal first tee closes a single loop, a transversal one one or two; ``loops=2``
+    asks for a transversal first tee, ``loops="random"`` draws the count after the tee."""
+    if config.loops == 2:
+        return "transversal", 2
     orientation: TeeOrientation = "transversal" if rng.random() < config.p_transversal else "longitudinal"
+    if orientation == "longitudinal" or config.loops == 1:
+        return orientation, 1
+    return orientation, int(rng.integers(1, 3))
+
+
+def _branch_or_close(builder: NetworkBuilder, config: NetworkConfig, rng: np.random.Generator,
+                     ref: PortRef, loops: int, orientation: TeeOrientation | None = None) -> None:
+    if orientation is None:
+        orientation = "transversal" if rng.random() < config.p_transversal else "longitudinal"
     outlets = builder.tee(ref, orientation, int(rng.integers(4)), config.tee_arm)
     if loops == 1:
         _close_loop(builder, config, rng, outlets[0], outlets[1])
