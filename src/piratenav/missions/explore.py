@@ -1,0 +1,203 @@
+"""The frontier explorer (§4.5's task with a classical top level): drive to the nearest
+unexplored opening of the robot's own map until every opening is explored.
+
+The explorer sees the network only through a :class:`~piratenav.missions.robot_view.RobotView`
+(camera, joints, wheels, odometry; commands along legs it builds from its map). From the start
+port it drives on; when the camera shows a junction ahead (:func:`detect_junction`) it stops,
+maps it (a new node, or a node it mapped before: a loop closes) and picks the outlet to take:
+an unexplored one if the junction has one, else the first step of the shortest way on the map
+(no turning back, never into the pipe to the start port) to a junction that has one. Stuck
+(jammed, slipping, sliding back) it backs up and tries the same leg again, a few times.
+"""
+
+from __future__ import annotations
+
+import heapq
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from piratenav.missions.mapping import (
+    Catalogue,
+    Detection,
+    Dir,
+    Leg,
+    LegBend,
+    MapNode,
+    TopoMap,
+    detect_junction,
+    hit_points,
+)
+
+__all__ = ["ExploreOutcome", "FrontierExplorer", "View"]
+
+#: Decide on a junction once its centre is this close ahead of the camera (m): nearer, every
+#: opening fills enough pixels.
+DECIDE_WITHIN = 0.55
+#: Cosine of the largest angle between the camera and the pipe axis at which it looks.
+LOOKING_ALONG = 0.97
+#: Stop reasons the explorer recovers from (backs up, tries again).
+RECOVERABLE = ("jammed", "fell")
+
+
+class View(Protocol):
+    """What the explorer uses of :class:`~piratenav.missions.robot_view.RobotView`."""
+
+    catalogue: Catalogue
+
+    @property
+    def time(self) -> float: ...
+
+    def start(self) -> tuple[np.ndarray, Dir]: ...
+
+    def begin(self) -> None: ...
+
+    def observe(self):  # type: ignore[no-untyped-def]  # -> Observation
+        ...
+
+    def follow(self, leg, look) -> str: ...  # type: ignore[no-untyped-def]
+
+    def recover(self, back: float = 0.08) -> bool: ...
+
+
+def _neg(d: Dir) -> Dir:
+    return (-d[0], -d[1], -d[2])
+
+
+@dataclass
+class ExploreOutcome:
+    """How an exploration ended and what it built."""
+
+    map: TopoMap
+    reason: str
+    recoveries: int
+    legs: int
+    log: list[str] = field(default_factory=list)
+
+
+class FrontierExplorer:
+    """Frontier exploration on the robot's own map (see module doc)."""
+
+    def __init__(self, view: View, *, match_tolerance: float = 0.1, retries: int = 3) -> None:
+        self.view = view
+        self.map = TopoMap(match_tolerance)
+        self.retries = retries
+        self.recoveries = 0
+        self.start: MapNode | None = None
+
+    # ---- seeing ---------------------------------------------------------------------------
+    def _looker(self, node: MapNode, leaving: Dir, found: list[Detection]):  # type: ignore[no-untyped-def]
+        t = np.array(leaving, float)
+        cat = self.view.catalogue
+        skip = 0.0 if node.kind == "end" else max(cat.tee_arm, cat.bend_radius) + 0.05
+
+        def look(obs) -> bool:  # type: ignore[no-untyped-def]
+            if float(np.dot(obs.forward, t)) < LOOKING_ALONG:
+                return False  # still turning: the image does not look down the outlet
+            cam_a = float(np.dot(obs.camera - node.position, t))
+            tip_a = float(np.dot(obs.tip - node.position, t))
+            pts = hit_points(obs.depth, obs.camera, obs.rays, obs.far)
+            seen = detect_junction(pts, node.position, leaving, max(skip, tip_a), cat)
+            if seen is None:
+                return False
+            ahead = float(np.dot(seen.centre - node.position, t)) - cam_a
+            if ahead > DECIDE_WITHIN:
+                return False
+            found.append(seen)
+            return True
+        return look
+
+    # ---- deciding -------------------------------------------------------------------------
+    def _options(self, node: MapNode, entry: Dir) -> list[Dir]:
+        """Ports the robot may leave ``node`` by, arrived through ``entry``: not back, not into
+        the pipe to the start port."""
+        out = []
+        for p in node.ports:
+            if p == entry:
+                continue
+            nxt = self.map.edge_from(node, p)
+            if nxt is not None and nxt[0].kind == "end":
+                continue
+            out.append(p)
+        return out
+
+    def choose(self, node: MapNode, entry: Dir) -> Dir | None:
+        """The outlet to take at ``node`` (None: nothing left to explore that can be reached)."""
+        first = [p for p in self._options(node, entry) if node.ports[p] is None]
+        if first:
+            return first[0]
+        # shortest way on the map to a junction with an unexplored outlet
+        queue: list[tuple[float, int, int, Dir, Dir | None]] = []
+        tie = 0
+        for p in self._options(node, entry):
+            nxt = self.map.edge_from(node, p)
+            assert nxt is not None
+            cost = float(np.linalg.norm(nxt[0].position - node.position))
+            heapq.heappush(queue, (cost, tie, nxt[0].id, nxt[1], p))
+            tie += 1
+        done: set[tuple[int, Dir]] = set()
+        while queue:
+            cost, _, nid, ent, first_step = heapq.heappop(queue)
+            if (nid, ent) in done:
+                continue
+            done.add((nid, ent))
+            n = self.map.nodes[nid]
+            opts = self._options(n, ent)
+            if any(n.ports[p] is None for p in opts):
+                return first_step
+            for p in opts:
+                nxt = self.map.edge_from(n, p)
+                assert nxt is not None
+                step = float(np.linalg.norm(nxt[0].position - n.position))
+                tie += 1
+                heapq.heappush(queue, (cost + step, tie, nxt[0].id, nxt[1], first_step))
+        return None
+
+    # ---- acting ---------------------------------------------------------------------------
+    def _drive(self, leg, node: MapNode, leaving: Dir) -> tuple[str, Detection | None]:  # type: ignore[no-untyped-def]
+        for attempt in range(self.retries + 1):
+            found: list[Detection] = []
+            reason = self.view.follow(leg, self._looker(node, leaving, found))
+            if reason == "seen":
+                return reason, found[-1]
+            if reason not in RECOVERABLE or attempt == self.retries:
+                return reason, None
+            self.recoveries += 1
+            if not self.view.recover():
+                return reason, None
+        return "stuck", None
+
+    def run(self) -> ExploreOutcome:
+        """Explore until every opening is mapped, the robot is stuck or time is up."""
+        view = self.view
+        origin, travel = view.start()
+        self.start = node = self.map.add_node("end", origin, [travel])
+        leaving: Dir = travel
+        leg = Leg(origin, travel)
+        log: list[str] = []
+        legs = 0
+        try:
+            view.begin()
+        except Exception as err:  # noqa: BLE001 - a run stopped while settling
+            return ExploreOutcome(self.map, str(getattr(err, "reason", err)), 0, 0, log)
+        while True:
+            reason, seen = self._drive(leg, node, leaving)
+            legs += 1
+            if seen is None:
+                return ExploreOutcome(self.map, reason, self.recoveries, legs, log)
+            node, new = self.map.observe(node, leaving, seen)
+            log.append(f"{view.time:.1f}s {'new' if new else 'again'} {node.kind} {node.id} "
+                       f"at {np.round(node.position, 3).tolist()}")
+            if self.map.complete:
+                return ExploreOutcome(self.map, "explored", self.recoveries, legs, log)
+            entry = _neg(leaving)
+            out = self.choose(node, entry)
+            if out is None:
+                return ExploreOutcome(self.map, "nothing reachable left", self.recoveries, legs,
+                                      log)
+            branch = None
+            if out == leaving:
+                branch = next(p for p in node.ports if p not in (entry, out))
+            leg = Leg(node.position, leaving, LegBend(node.kind, node.position, out, branch))
+            leaving = out
