@@ -34,7 +34,7 @@ __all__ = ["ExploreOutcome", "FrontierExplorer", "View"]
 
 #: Decide on a junction once its centre is this close ahead of the camera (m): nearer, every
 #: opening fills enough pixels.
-DECIDE_WITHIN = 0.55
+DECIDE_WITHIN = 0.35
 #: Cosine of the largest angle between the camera and the pipe axis at which it looks.
 LOOKING_ALONG = 0.97
 #: Stop reasons the explorer recovers from (backs up, tries again).

@@ -105,7 +105,7 @@ def detect_junction(points: np.ndarray, origin: np.ndarray, travel: Dir, ahead_o
     """The junction ahead of arclength ``ahead_of`` on the pipe line through ``origin`` along
     ``travel``, from wall hit points (:func:`hit_points`), or None when none is seen.
 
-    A point more than the bore's radius (the wall just ahead) plus 8 mm off the line lies in an
+    A point more than the bore's radius (the wall just ahead) plus 5 mm off the line lies in an
     opening; its side
     (one of the four axis directions across ``travel``) is an outlet. The far wall of every
     opening faces the camera at ``centre + r`` along the axis, so the centre is the farthest
@@ -123,14 +123,14 @@ def detect_junction(points: np.ndarray, origin: np.ndarray, travel: Dir, ahead_o
     near = front & (a < ahead_of + 0.08)
     radius = (float(np.median(rho[near])) if near.sum() >= min_points
               else catalogue.nominal_diameter / 2.0)
-    outside = front & (rho > radius + 0.008)
+    outside = front & (rho > radius + 0.005)
     if outside.sum() < min_points:
         return None
     outlets: list[Dir] = []
     far_a = -np.inf
     for w in _perpendiculars(travel):
-        side = outside & ((perp @ np.array(w, float)) > 0.8 * rho)
-        if side.sum() >= min_points:
+        side = front & ((perp @ np.array(w, float)) > radius + 0.004)
+        if side.sum() >= max(2, min_points // 2):
             outlets.append(w)
             far_a = max(far_a, float(np.max(a[side])))
     if not outlets:

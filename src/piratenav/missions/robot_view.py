@@ -174,6 +174,12 @@ class Simulation:
         self.ctl = MapController(self.world, first, config, max_sim_time=max_sim_time,
                                  sharp_corners=self.catalogue.sharp_corners, on_frame=on_frame,
                                  frame_every=frame_every)
+        # §5.1.4 counts where the robot stands at the start as visited
+        rear, tip = self.ctl.rear(), self.ctl.tip()
+        for f in np.linspace(0.0, 1.0, 12):
+            loc = network.locate(rear + f * (tip - rear))
+            if loc.element not in self.ctl.monitor.visited:
+                self.ctl.monitor.visited.insert(0, loc.element)
         self.drift = drift
         self.offset = np.zeros(3)
         self._drift_rng = np.random.default_rng(int(rng.integers(2**63)))

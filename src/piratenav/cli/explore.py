@@ -1,0 +1,57 @@
+"""``piratenav explore NETWORK.json``: explore a closed network the robot has never seen and
+map it (the frontier explorer of :mod:`piratenav.missions`)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+from piratenav.errors import InputError
+
+
+def _cmd_explore(args: argparse.Namespace) -> int:
+    from piratenav.missions.score import run_explore
+    from piratenav.pipes.network import PipeNetwork
+
+    if args.max_sim_time <= 0:
+        raise InputError("--max-sim-time", f"must be positive, got {args.max_sim_time}")
+    if args.drift < 0:
+        raise InputError("--drift", f"must be >= 0, got {args.drift}")
+    net = PipeNetwork.load(args.network)
+    result, topo = run_explore(net, seed=args.seed, max_sim_time=args.max_sim_time,
+                               drift=args.drift)
+    if args.map is not None:
+        topo.save(args.map)
+    if args.png is not None:
+        from piratenav.missions.plot import plot_explored
+
+        plot_explored(net, set(result.visited), result.map, args.png)
+    data = result.to_dict()
+    if not args.json:
+        for line in result.log:
+            print(line)
+        print(f"{result.reason}: explored {data['explored_percent']}% "
+              f"({len(result.visited)}/{result.elements} elements) in {data['sim_time']} s, "
+              f"{result.recoveries} recoveries; map "
+              f"{'correct' if not result.map_errors else '; '.join(result.map_errors)}")
+    else:
+        print(json.dumps(data))
+    return 0
+
+
+def add_parsers(sub: Any, parser_class: type[argparse.ArgumentParser]) -> None:
+    """``explore``."""
+    p = sub.add_parser("explore", help="explore and map a closed network from its start port")
+    p.add_argument("network", type=Path)
+    p.add_argument("--top", choices=("frontier",), default="frontier",
+                   help="the top level that decides where to go")
+    p.add_argument("--max-sim-time", type=float, default=600.0, help="simulated seconds")
+    p.add_argument("--seed", type=int, default=0, help="start roll")
+    p.add_argument("--drift", type=float, default=0.0,
+                   help="odometry drift (m per m driven; default exact)")
+    p.add_argument("--map", type=Path, help="map JSON to write (piratenav.map)")
+    p.add_argument("--png", type=Path, help="draw the map over the true network")
+    p.add_argument("--json", action="store_true", help="one JSON object as the last line")
+    p.set_defaults(func=_cmd_explore)

@@ -1,0 +1,128 @@
+"""Mapping from what the robot sees: junction detection on depth images, loop closure, the map
+file; and the explorer's isolation from the network."""
+
+from __future__ import annotations
+
+import ast
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from piratenav.missions.explore import FrontierExplorer
+from piratenav.missions.mapping import Catalogue, Detection, TopoMap, detect_junction, hit_points
+from piratenav.missions.score import map_errors, true_map
+from piratenav.pipes.config import NetworkConfig
+from piratenav.pipes.generate import generate
+from piratenav.sim.camera import CameraConfig, DepthCamera
+
+SRC = Path(__file__).resolve().parents[2] / "src" / "piratenav" / "missions"
+
+
+@pytest.fixture(scope="module")
+def loop():  # type: ignore[no-untyped-def]
+    """One transversal tee closed by a loop: tee at (0.75, 0, 0), run along ±y."""
+    net = generate(NetworkConfig.from_options(closed=True, loops=1, p_transversal=0.75),
+                   np.random.default_rng(1))
+    tee = next(e for e in net.elements if e.kind == "tee")
+    assert tee.orientation == "transversal"
+    return net
+
+
+def _look(net, position, forward, up=(0.0, 0.0, 1.0)):  # type: ignore[no-untyped-def]
+    cam = DepthCamera(net, CameraConfig(far=2.0))
+    pos, fwd, upv = (np.asarray(v, float) for v in (position, forward, up))
+    depth = cam.render(pos, fwd, upv)
+    return hit_points(depth, pos, cam.world_directions(fwd, upv), 2.0)
+
+
+def test_detects_a_transversal_tee_ahead(loop) -> None:  # type: ignore[no-untyped-def]
+    pts = _look(loop, (0.5, 0.0, -0.02), (1.0, 0.0, 0.0))
+    seen = detect_junction(pts, np.zeros(3), (1, 0, 0), 0.5, Catalogue())
+    assert seen is not None and seen.kind == "tee"
+    assert np.allclose(seen.centre, [0.75, 0.0, 0.0])
+    assert set(seen.outlets) == {(0, 1, 0), (0, -1, 0)}
+
+
+def test_detects_a_smooth_corner_and_nothing_in_a_plain_pipe(loop) -> None:  # type: ignore[no-untyped-def]
+    tee = np.array([0.75, 0.0, 0.0])
+    vertices = [n["position"] for n in true_map(loop)["nodes"] if n["kind"] == "corner"]
+    vertex = np.array([0.75, 0.45, 0.0])
+    assert any(np.allclose(v, vertex) for v in vertices)
+    pts = _look(loop, tee + np.array([0.0, 0.2, 0.0]), (0.0, 1.0, 0.0))
+    seen = detect_junction(pts, tee, (0, 1, 0), 0.2, Catalogue())
+    assert seen is not None and seen.kind == "corner"
+    assert np.allclose(seen.centre, vertex)
+    # looking back down the start pipe from the tee's entry: no junction ahead
+    pts = _look(loop, (0.55, 0.0, 0.0), (-1.0, 0.0, 0.0))
+    assert detect_junction(pts, np.array([0.75, 0, 0]), (-1, 0, 0), 0.25, Catalogue()) is None
+
+
+def test_loop_closes_at_a_mapped_junction_and_map_file_format(tmp_path: Path) -> None:
+    m = TopoMap(match_tolerance=0.1)
+    start = m.add_node("end", np.zeros(3), [(1, 0, 0)])
+    tee, new = m.observe(start, (1, 0, 0), Detection("tee", np.array([0.75, 0, 0]),
+                                                      ((0, 1, 0), (0, -1, 0))))
+    assert new and m.match(np.array([0.8, 0.03, 0.0])) is tee
+    a, _ = m.observe(tee, (0, 1, 0), Detection("corner", np.array([0.75, 0.45, 0]), ((1, 0, 0),)))
+    b, _ = m.observe(a, (1, 0, 0), Detection("corner", np.array([1.5, 0.45, 0]), ((0, -1, 0),)))
+    c, _ = m.observe(b, (0, -1, 0), Detection("corner", np.array([1.5, -0.45, 0]), ((-1, 0, 0),)))
+    d, _ = m.observe(c, (-1, 0, 0), Detection("corner", np.array([0.75, -0.45, 0]), ((0, 1, 0),)))
+    assert not m.complete
+    again, new = m.observe(d, (0, 1, 0), Detection("tee", np.array([0.76, 0.0, 0.0]),
+                                                    ((0, 1, 0), (-1, 0, 0))))
+    assert again is tee and not new and m.complete
+    data = json.loads(m.save(tmp_path / "m.json").read_text())
+    assert data["format"] == "piratenav.map" and data["version"] == 1
+    assert [n["kind"] for n in data["nodes"]] == ["end", "tee", "corner", "corner", "corner",
+                                                   "corner"]
+    assert len(data["edges"]) == 6 and data["edges"][0] == [0, 1, 0.75]
+
+
+def test_true_map_and_map_errors(loop) -> None:  # type: ignore[no-untyped-def]
+    truth = true_map(loop)
+    assert sorted(n["kind"] for n in truth["nodes"]) == ["corner"] * 4 + ["end", "tee"]
+    assert len(truth["edges"]) == 6
+    found = {"nodes": [dict(n, position=list(map(float, n["position"]))) for n in truth["nodes"]],
+             "edges": [[a, b, 0.0] for a, b in truth["edges"]]}
+    assert map_errors(found, truth) == []
+    found["nodes"][0]["position"] = [9.0, 9.0, 9.0]
+    found["edges"] = found["edges"][1:]
+    errors = map_errors(found, truth)
+    assert any("missing" in e for e in errors) and any("adjacency" in e for e in errors)
+
+
+def test_frontier_prefers_unexplored_and_never_heads_for_the_start() -> None:
+    m = TopoMap()
+    start = m.add_node("end", np.zeros(3), [(1, 0, 0)])
+    tee, _ = m.observe(start, (1, 0, 0), Detection("tee", np.array([0.75, 0, 0]),
+                                                    ((0, 1, 0), (0, -1, 0))))
+    ex = FrontierExplorer.__new__(FrontierExplorer)
+    ex.map = m
+    assert ex.choose(tee, (-1, 0, 0)) == (0, 1, 0)
+    # explored one outlet and came back through it: the other, never back to the start
+    a = m.add_node("corner", np.array([0.75, 0.45, 0]), [(0, -1, 0), (1, 0, 0)])
+    m.connect(tee, (0, 1, 0), a, (0, -1, 0))
+    assert ex.choose(tee, (0, 1, 0)) == (0, -1, 0)
+
+
+def _imports(path: Path) -> set[str]:
+    tree = ast.parse(path.read_text())
+    out: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            out.add(node.module)
+    return out
+
+
+@pytest.mark.parametrize("module", ["explore.py", "mapping.py"])
+def test_explorer_and_mapper_cannot_read_the_network(module: str) -> None:
+    """The explorer and the mapper import nothing that holds the network: no pipes, no
+    simulator, no controller; they get a RobotView and build their own geometry."""
+    names = _imports(SRC / module)
+    assert not any(n.startswith(("piratenav.pipes", "piratenav.sim", "piratenav.control",
+                                 "piratenav.missions.robot_view", "piratenav.missions.score"))
+                   for n in names), names
