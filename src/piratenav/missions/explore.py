@@ -199,5 +199,6 @@ class FrontierExplorer:
             branch = None
             if out == leaving:
                 branch = next(p for p in node.ports if p not in (entry, out))
-            leg = Leg(node.position, leaving, LegBend(node.kind, node.position, out, branch))
+            leg = Leg(node.position, leaving, LegBend(node.kind, node.position, out, branch,
+                                                     node.diameter))
             leaving = out

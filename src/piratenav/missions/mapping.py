@@ -6,8 +6,8 @@ are 90° corners or tees of the catalogue's sizes, and every straight is a whole
 catalogue lengths, so junction centres lie on a lattice along each pipe axis.
 
 * :func:`detect_junction` reads the depth image's hit points (world frame from odometry) around
-  the pipe the robot is in: points far outside its bore lie in an opening (a tee's branch, the
-  pipe after a corner); the central rays tell whether the pipe goes on (a tee's run) or ends in
+  the pipe the robot is in: points reaching far past its bore on one side lie in an opening
+  (a tee's branch, the pipe after a corner); the central rays tell whether the pipe goes on (a tee's run) or ends in
   a wall (a corner).
 * :class:`TopoMap` holds nodes (tee, corner, end) with their ports and edges with lengths;
   a junction seen again within ``match_tolerance`` is the same node (loops close there).
@@ -98,6 +98,8 @@ class Detection:
     kind: NodeKind
     centre: np.ndarray
     outlets: tuple[Dir, ...]
+    #: Inner diameter just before it, the nearer of the catalogue's two (m).
+    diameter: float = 0.1
 
 
 def detect_junction(points: np.ndarray, origin: np.ndarray, travel: Dir, ahead_of: float,
@@ -105,15 +107,20 @@ def detect_junction(points: np.ndarray, origin: np.ndarray, travel: Dir, ahead_o
     """The junction ahead of arclength ``ahead_of`` on the pipe line through ``origin`` along
     ``travel``, from wall hit points (:func:`hit_points`), or None when none is seen.
 
-    A point more than the bore's radius (the wall just ahead) plus 5 mm off the line lies in an
-    opening; its side
-    (one of the four axis directions across ``travel``) is an outlet. The far wall of every
-    opening faces the camera at ``centre + r`` along the axis, so the centre is the farthest
-    such point minus the bore radius, snapped to the catalogue lattice. The pipe goes on
-    straight (a tee's run) when no wall crosses the axis (points within half the bore radius of
-    it) before well past the opening; where one does, that wall (its median point) places the junction better (seen from afar, only the near part of a
-    corner's outlet shows): a tee's far wall lies ``r`` past its centre, a mitred corner's
-    too, a smooth corner's outer wall crosses the axis ``√((R + r)² − R²) − R`` from it."""
+    The hit points are cut into slices 2 cm thick along the axis. In each slice, the wall's
+    reach towards each of the four axis directions across ``travel`` is the farthest point
+    lying that way; a side reaching more than 8 mm past the slice's second-shortest reach is
+    open there (a tee's branch or run, the pipe after a corner; with fewer than three sides in
+    view, past the bore radius just ahead). Comparing within a slice keeps
+    wide pipes, reducers and a corner's offset cross-sections from looking like openings. The
+    far wall of every opening faces the camera at ``centre + r`` along the axis, so the centre
+    is the farthest open point minus the bore radius ``r`` (the wall just ahead), snapped to
+    the catalogue lattice. The pipe goes on straight (a tee's run) when no wall crosses the
+    axis (points within half the bore radius of it) before well past the opening; where one
+    does, that wall (its median point) places the junction better (seen from afar, only the
+    near part of a corner's outlet shows): a tee's far wall lies ``r`` past its centre, a
+    mitred corner's too, a smooth corner's outer wall crosses the axis ``√((R + r)² − R²) − R``
+    from it."""
     t = np.array(travel, dtype=float)
     rel = np.asarray(points, float) - np.asarray(origin, float)[None, :]
     a = rel @ t
@@ -123,16 +130,25 @@ def detect_junction(points: np.ndarray, origin: np.ndarray, travel: Dir, ahead_o
     near = front & (a < ahead_of + 0.08)
     radius = (float(np.median(rho[near])) if near.sum() >= min_points
               else catalogue.nominal_diameter / 2.0)
-    outside = front & (rho > radius + 0.005)
-    if outside.sum() < min_points:
-        return None
+    sides = _perpendiculars(travel)
+    reach = np.stack([perp @ np.array(w, float) for w in sides])  # (4, n)
+    slab = np.floor((a - ahead_of) / 0.02).astype(int)
+    open_pts = np.zeros_like(reach, dtype=bool)
+    for k in np.unique(slab[front]):
+        idx = np.flatnonzero(front & (slab == k))
+        lying = reach[:, idx] > 0.9 * rho[idx][None, :]
+        far = np.array([reach[j, idx][lying[j]].max() if lying[j].any() else np.nan
+                        for j in range(len(sides))])
+        seen = np.sort(far[~np.isnan(far)])
+        # few sides in view (deep in an outlet): against the bore just ahead
+        ref = seen[1] if len(seen) >= 3 else radius
+        open_pts[:, idx] = lying & (reach[:, idx] > ref + 0.008)
     outlets: list[Dir] = []
     far_a = -np.inf
-    for w in _perpendiculars(travel):
-        side = front & ((perp @ np.array(w, float)) > radius + 0.004)
-        if side.sum() >= max(2, min_points // 2):
+    for j, w in enumerate(sides):
+        if open_pts[j].sum() >= max(2, min_points // 2):
             outlets.append(w)
-            far_a = max(far_a, float(np.max(a[side])))
+            far_a = max(far_a, float(np.max(a[open_pts[j]])))
     if not outlets:
         return None
     axial = a[front & (rho < 0.5 * radius)]
@@ -153,7 +169,11 @@ def detect_junction(points: np.ndarray, origin: np.ndarray, travel: Dir, ahead_o
     else:
         return None  # a cross: not in the catalogue, look again closer
     centre = np.asarray(origin, float) + centre_a * t
-    return Detection(kind, centre, tuple(outlets))
+    before = front & (a > centre_a - 0.15) & (a < centre_a - 0.07)
+    bore = float(np.median(rho[before])) if before.sum() >= min_points else radius
+    diameter = min((catalogue.nominal_diameter, catalogue.wide_diameter),
+                   key=lambda d: abs(d - 2.0 * bore))
+    return Detection(kind, centre, tuple(outlets), diameter)
 
 
 @dataclass
@@ -165,6 +185,7 @@ class MapNode:
     kind: NodeKind
     position: np.ndarray
     ports: dict[Dir, int | None] = field(default_factory=dict)
+    diameter: float = 0.1
 
     def unexplored(self) -> list[Dir]:
         return [d for d, e in self.ports.items() if e is None]
@@ -219,6 +240,7 @@ class TopoMap:
         new = node is None
         if node is None:
             node = self.add_node(seen.kind, seen.centre, (entry, *seen.outlets))
+            node.diameter = seen.diameter
         if came_from.ports.get(leaving) is None:
             self.connect(came_from, leaving, node, entry)
         return node, new
@@ -260,6 +282,7 @@ class LegBend:
     centre: np.ndarray
     t_out: Dir
     branch: Dir | None = None
+    diameter: float = 0.1
 
 
 @dataclass(frozen=True)

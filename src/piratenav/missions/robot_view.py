@@ -120,8 +120,7 @@ class MapController(ScriptedController):
         return seen
 
 
-def leg_route(leg: Leg, back: float, catalogue: Catalogue, diameter: float,
-              spacing: float = 0.002) -> RouteLine:
+def leg_route(leg: Leg, back: float, catalogue: Catalogue, spacing: float = 0.002) -> RouteLine:
     """The centreline of ``leg`` (world frame), from ``back`` metres behind its junction (or its
     point) to ``length`` past it, with a :class:`Bend` where it turns or passes a tee."""
     t = np.array(leg.travel, float)
@@ -148,7 +147,8 @@ def leg_route(leg: Leg, back: float, catalogue: Catalogue, diameter: float,
         pts = np.vstack([line(start, p_in), turn[1:], line(p_out, p_out + leg.length * out)[1:]])
         s_entry = back - half
         s_exit = s_entry + (half * math.pi / 2.0 if smooth else 2.0 * half)
-        bends.append(Bend(0, leg.bend.kind, 0, 1, t, out, c, diameter, s_entry, s_exit))
+        bends.append(Bend(0, leg.bend.kind, 0, 1, t, out, c, leg.bend.diameter, s_entry,
+                          s_exit))
     poly = Polyline(pts)
     return RouteLine(poly, np.full(len(pts), -1), bends, [])
 
@@ -170,7 +170,7 @@ class Simulation:
         port = network.start_port
         self.start_position, self.start_travel = port.pos, axis_dir(-port.dir)
         first = leg_route(Leg(self.start_position, self.start_travel, None, 0.3), 0.0,
-                          self.catalogue, self.world.diameter)
+                          self.catalogue)
         self.ctl = MapController(self.world, first, config, max_sim_time=max_sim_time,
                                  sharp_corners=self.catalogue.sharp_corners, on_frame=on_frame,
                                  frame_every=frame_every)
@@ -252,7 +252,7 @@ class RobotView:
         world_leg = Leg(np.asarray(leg.through, float) - s.offset, leg.travel, leg.bend, leg.length)
         t = np.array(leg.travel, float)
         back = float(np.dot(world_leg.through - ctl.rear(), t)) + 0.3
-        route = leg_route(world_leg, back, s.catalogue, s.world.diameter)
+        route = leg_route(world_leg, back, s.catalogue)
         ctl.set_route(route)
         if leg.bend is not None and leg.bend.branch is not None:
             ctl.branch[0] = np.array(leg.bend.branch, float)
