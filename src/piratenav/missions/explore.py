@@ -85,6 +85,7 @@ class FrontierExplorer:
         self.retries = retries
         self.recoveries = 0
         self.start: MapNode | None = None
+        self.log: list[str] = []
 
     # ---- seeing ---------------------------------------------------------------------------
     def _looker(self, node: MapNode, leaving: Dir, found: list[Detection]):  # type: ignore[no-untyped-def]
@@ -105,7 +106,11 @@ class FrontierExplorer:
             if ahead > DECIDE_WITHIN:
                 return False
             found.append(seen)
-            return True
+            # decide when two looks in a row agree (a glimpse of a wall is no opening)
+            last = found[-2] if len(found) > 1 else None
+            return (last is not None and last.kind == seen.kind
+                    and set(last.outlets) == set(seen.outlets)
+                    and np.allclose(last.centre, seen.centre))
         return look
 
     # ---- deciding -------------------------------------------------------------------------
@@ -161,10 +166,14 @@ class FrontierExplorer:
             reason = self.view.follow(leg, self._looker(node, leaving, found))
             if reason == "seen":
                 return reason, found[-1]
+            self.log.append(f"{self.view.time:.1f}s {reason} leaving node {node.id} "
+                            f"towards {list(leaving)}")
             if reason not in RECOVERABLE or attempt == self.retries:
                 return reason, None
             self.recoveries += 1
             if not self.view.recover():
+                self.log.append(f"{self.view.time:.1f}s recovery failed: "
+                                f"{getattr(self.view, 'failure', '')}")
                 return reason, None
         return "stuck", None
 
@@ -175,7 +184,7 @@ class FrontierExplorer:
         self.start = node = self.map.add_node("end", origin, [travel])
         leaving: Dir = travel
         leg = Leg(origin, travel)
-        log: list[str] = []
+        log = self.log
         legs = 0
         try:
             view.begin()

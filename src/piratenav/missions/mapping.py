@@ -109,8 +109,8 @@ def detect_junction(points: np.ndarray, origin: np.ndarray, travel: Dir, ahead_o
 
     The hit points are cut into slices 2 cm thick along the axis. In each slice, the wall's
     reach towards each of the four axis directions across ``travel`` is the farthest point
-    lying that way; a side reaching more than 8 mm past the slice's second-shortest reach is
-    open there (a tee's branch or run, the pipe after a corner; with fewer than three sides in
+    lying that way; a side reaching more than 8 mm past the slice's second-shortest reach
+    (and past the catalogue's nominal bore) is open there (a tee's branch or run, the pipe after a corner; with fewer than three sides in
     view, past the bore radius just ahead). Comparing within a slice keeps
     wide pipes, reducers and a corner's offset cross-sections from looking like openings. The
     far wall of every opening faces the camera at ``centre + r`` along the axis, so the centre
@@ -141,7 +141,7 @@ def detect_junction(points: np.ndarray, origin: np.ndarray, travel: Dir, ahead_o
                         for j in range(len(sides))])
         seen = np.sort(far[~np.isnan(far)])
         # few sides in view (deep in an outlet): against the bore just ahead
-        ref = seen[1] if len(seen) >= 3 else radius
+        ref = max(seen[1], catalogue.nominal_diameter / 2.0) if len(seen) >= 3 else radius
         open_pts[:, idx] = lying & (reach[:, idx] > ref + 0.008)
     outlets: list[Dir] = []
     far_a = -np.inf

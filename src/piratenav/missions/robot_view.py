@@ -22,10 +22,10 @@ import numpy as np
 from piratenav.control import RunStopped, ScriptedConfig, ScriptedController
 from piratenav.missions.mapping import Catalogue, Dir, Leg, LegBend, axis_dir
 from piratenav.pipes.network import PipeNetwork
-from piratenav.pipes.route import Bend, Polyline, RouteLine, roll_angle
+from piratenav.pipes.route import Bend, Polyline, RouteLine, roll_angle, wrap_angle
 from piratenav.robot.model import RobotConfig
 from piratenav.sim.camera import CameraConfig, DepthCamera
-from piratenav.sim.world import build_world
+from piratenav.sim.world import build_world, health_check
 
 __all__ = ["Leg", "LegBend", "MapController", "Observation", "RobotView", "Simulation", "leg_route"]
 
@@ -76,15 +76,20 @@ class MapController(ScriptedController):
         super().__init__(*args, **kwargs)  # type: ignore[arg-type]
         self.sharp_corners = sharp_corners
         self.branch: dict[int, np.ndarray] = {}
+        self.flip = False
         self.monitor._route_set = _Everything()  # type: ignore[assignment]
 
     def required_roll(self, bend: Bend) -> float:
+        """:meth:`TurningController.required_roll` from the leg's own bend; after a recovery
+        (``flip``) a bend that passes either way up takes the other one."""
         if bend.straight_on:
-            return self._nearer(roll_angle(bend.t_in, np.cross(bend.t_in, self.branch[bend.element])))
-        roll = roll_angle(bend.t_in, bend.t_out)
-        if not self.needs_steering(bend) and not self.cfg.corner_apex_inner:
-            return self._nearer(roll)
-        return roll
+            roll = roll_angle(bend.t_in, np.cross(bend.t_in, self.branch[bend.element]))
+        else:
+            roll = roll_angle(bend.t_in, bend.t_out)
+            if self.needs_steering(bend) or self.cfg.corner_apex_inner:
+                return roll
+        near = self._nearer(roll)
+        return wrap_angle(near + math.pi) if self.flip else near
 
     def needs_steering(self, bend: Bend) -> bool:
         if bend.straight_on:
@@ -213,6 +218,8 @@ class RobotView:
         self.__sim = sim
         self.catalogue = sim.catalogue
         self.robot_length = sim.world.robot.length
+        #: Why the last recovery failed.
+        self.failure = ""
 
     @property
     def time(self) -> float:
@@ -258,9 +265,13 @@ class RobotView:
             ctl.branch[0] = np.array(leg.bend.branch, float)
         seen_turning: list[bool] = []
 
-        def watch_turn(_: object) -> None:
+        def watch_turn(_: object) -> str | None:
             if not seen_turning and look(self.observe()):
                 seen_turning.append(True)
+            # driven through (not steered): stop once out of it, before the next junction
+            if seen_turning and not ctl.needs_steering(bend) and ctl.tip_s > bend.s_exit:
+                return "seen"
+            return None
         try:
             if route.bends:
                 bend = route.bends[0]
@@ -280,6 +291,7 @@ class RobotView:
             return "seen" if seen else "end"
         except RunStopped as stop:
             ctl.wheels = np.zeros(6)
+            ctl.watch(None)  # the stalled move's progress watch ends with it
             s._advance()
             return stop.reason
 
@@ -295,11 +307,23 @@ class RobotView:
             behind = float(np.dot(ctl.rear() - s.start_position, np.array(s.start_travel, float)))
             if behind > back + 0.05:
                 s0 = ctl.tip_s
-                ctl.drive(-ctl.cfg.slow_speed, until=lambda: ctl.tip_s < s0 - back, timeout=5.0,
-                          progress=lambda: -ctl.tip_s)
+                try:
+                    ctl.drive(-ctl.cfg.slow_speed, until=lambda: ctl.tip_s < s0 - back,
+                              timeout=5.0, progress=lambda: -ctl.tip_s)
+                except RunStopped as stop:
+                    # stalled, or the middle went back (as asked): try again from here
+                    if stop.reason not in ("jammed", "fell") or health_check(s.world):
+                        raise
+                    ctl.wheels = np.zeros(6)
+                    ctl.watch(None)
+                ctl.monitor.best_mid_s = ctl.monitor.middle_s()
             ctl.clamp("both")
+            # the other way up: a smooth corner or a tee passed straight on takes either roll
+            ctl.flip = not ctl.flip
             ctl.monitor.best_mid_s = ctl.monitor.middle_s()
-        except RunStopped:
+        except RunStopped as stop:
             ctl.wheels = np.zeros(6)
+            ctl.watch(None)
+            self.failure = stop.reason
             return False
         return True
