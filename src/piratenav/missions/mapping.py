@@ -102,6 +102,23 @@ class Detection:
     diameter: float = 0.1
 
 
+def _open_points(reach: np.ndarray, rho: np.ndarray, slab: np.ndarray, front: np.ndarray,
+                 floor: float, few_sides: float) -> np.ndarray:
+    """(sides, n) mask of the points open on each side: per slice, reaching more than 4 mm
+    past the larger of the slice's second-shortest reach and ``floor`` (``few_sides`` where
+    fewer than three sides are in view)."""
+    open_pts = np.zeros_like(reach, dtype=bool)
+    for k in np.unique(slab[front]):
+        idx = np.flatnonzero(front & (slab == k))
+        lying = reach[:, idx] > 0.9 * rho[idx][None, :]
+        far = np.array([reach[j, idx][lying[j]].max() if lying[j].any() else np.nan
+                        for j in range(len(reach))])
+        seen = np.sort(far[~np.isnan(far)])
+        ref = max(seen[1], floor) if len(seen) >= 3 else few_sides
+        open_pts[:, idx] = lying & (reach[:, idx] > ref + 0.004)
+    return open_pts
+
+
 def detect_junction(points: np.ndarray, origin: np.ndarray, travel: Dir, ahead_of: float,
                     catalogue: Catalogue, *, min_points: int = 6) -> Detection | None:
     """The junction ahead of arclength ``ahead_of`` on the pipe line through ``origin`` along
@@ -109,12 +126,13 @@ def detect_junction(points: np.ndarray, origin: np.ndarray, travel: Dir, ahead_o
 
     The hit points are cut into slices 2 cm thick along the axis. In each slice, the wall's
     reach towards each of the four axis directions across ``travel`` is the farthest point
-    lying that way; a side reaching more than 8 mm past the slice's second-shortest reach
-    (and past the catalogue's nominal bore) is open there (a tee's branch or run, the pipe after a corner; with fewer than three sides in
+    lying that way; a side reaching more than 4 mm past the slice's second-shortest reach
+    (and past the bore just before the first opening) is open there (a tee's branch or run, the pipe after a corner; with fewer than three sides in
     view, past the bore radius just ahead). Comparing within a slice keeps
     wide pipes, reducers and a corner's offset cross-sections from looking like openings. The
     far wall of every opening faces the camera at ``centre + r`` along the axis, so the centre
-    is the farthest open point minus the bore radius ``r`` (the wall just ahead), snapped to
+    is the farthest open point minus the bore radius ``r``; a side counts only where it opens
+    within the junction's width of that point (the wall just ahead), snapped to
     the catalogue lattice. The pipe goes on straight (a tee's run) when no wall crosses the
     axis (points within half the bore radius of it) before well past the opening; where one
     does, that wall (its median point) places the junction better (seen from afar, only the
@@ -133,22 +151,21 @@ def detect_junction(points: np.ndarray, origin: np.ndarray, travel: Dir, ahead_o
     sides = _perpendiculars(travel)
     reach = np.stack([perp @ np.array(w, float) for w in sides])  # (4, n)
     slab = np.floor((a - ahead_of) / 0.02).astype(int)
-    open_pts = np.zeros_like(reach, dtype=bool)
-    for k in np.unique(slab[front]):
-        idx = np.flatnonzero(front & (slab == k))
-        lying = reach[:, idx] > 0.9 * rho[idx][None, :]
-        far = np.array([reach[j, idx][lying[j]].max() if lying[j].any() else np.nan
-                        for j in range(len(sides))])
-        seen = np.sort(far[~np.isnan(far)])
-        # few sides in view (deep in an outlet): against the bore just ahead
-        ref = max(seen[1], catalogue.nominal_diameter / 2.0) if len(seen) >= 3 else radius
-        open_pts[:, idx] = lying & (reach[:, idx] > ref + 0.008)
-    outlets: list[Dir] = []
-    far_a = -np.inf
-    for j, w in enumerate(sides):
-        if open_pts[j].sum() >= max(2, min_points // 2):
-            outlets.append(w)
-            far_a = max(far_a, float(np.max(a[open_pts[j]])))
+    open_pts = _open_points(reach, rho, slab, front, catalogue.nominal_diameter / 2.0, radius)
+    if open_pts.any():
+        # again against the bore just before the first opening (not the one at the camera)
+        first = float(np.min(a[open_pts.any(axis=0)]))
+        before = front & (a > first - 0.1) & (a < first - 0.02)
+        if before.sum() >= min_points:
+            bore = float(np.median(rho[before]))
+            open_pts = _open_points(reach, rho, slab, front, bore - 0.002, bore)
+    counts = open_pts.sum(axis=1)
+    if counts.max() < min_points:
+        return None
+    far_a = max(float(np.max(a[open_pts[j]])) for j in range(len(sides)) if counts[j] >= min_points)
+    # an outlet opens beside the junction: stray glimpses far before it do not count
+    beside = (a > far_a - 2.0 * radius - 0.03)[None, :] & open_pts
+    outlets = [w for j, w in enumerate(sides) if beside[j].sum() >= max(2, min_points // 2)]
     if not outlets:
         return None
     axial = a[front & (rho < 0.5 * radius)]
