@@ -126,3 +126,50 @@ def test_explorer_and_mapper_cannot_read_the_network(module: str) -> None:
     assert not any(n.startswith(("piratenav.pipes", "piratenav.sim", "piratenav.control",
                                  "piratenav.missions.robot_view", "piratenav.missions.score"))
                    for n in names), names
+
+
+def test_every_junction_is_recognised_on_the_way_in() -> None:
+    """From each port of every tee and corner of three closed networks, looking in from 0.3 to
+    0.21 m before the centre with the camera off the axis (as the clamped robot holds it): the
+    junction is recognised (kind, centre, outlets) from some distance, and almost never
+    recognised wrongly."""
+    cat = Catalogue()
+    rng = np.random.default_rng(0)
+    wrong = missed = total = 0
+    for seed in (1000, 1002, 1005):
+        net = generate(NetworkConfig.from_options(closed=True, loops=1 + seed % 2,
+                                                  p_transversal=0.75), np.random.default_rng(seed))
+        cam = DepthCamera(net, CameraConfig(far=2.0))
+        for node in true_map(net)["nodes"]:
+            if node["kind"] == "end":
+                continue
+            centre = np.asarray(node["position"])
+            e = next(el for el in net.elements if el.kind == node["kind"]
+                     and np.allclose(el.centre if el.kind == "tee" else
+                                     el.ports[0].pos - el.bend_radius * el.ports[0].dir, centre))
+            for p, port in enumerate(e.ports):
+                t = -port.dir
+                want = {tuple(int(v) for v in q.dir) for k, q in enumerate(e.ports) if k != p}
+                got = []
+                for dist in (0.3, 0.27, 0.24, 0.21):
+                    off = rng.normal(size=3)
+                    off -= off.dot(t) * t
+                    off *= 0.026 / np.linalg.norm(off)
+                    pos = centre - dist * t + off
+                    loc = net.locate(pos)
+                    if net.elements[loc.element].kind != "straight":
+                        continue
+                    up = np.cross(t, off) / np.linalg.norm(np.cross(t, off))
+                    pts = hit_points(cam.render(pos, t, up), pos, cam.world_directions(t, up), 2.0)
+                    seen = detect_junction(pts, centre - 0.9 * t, tuple(int(v) for v in t),
+                                           0.9 - dist, cat)
+                    got.append(seen is not None and seen.kind == node["kind"]
+                               and set(seen.outlets) == want
+                               and bool(np.allclose(seen.centre, centre, atol=0.01)))
+                    wrong += seen is not None and not got[-1]
+                if got:
+                    total += 1
+                    missed += not any(got)
+    assert total > 30
+    assert missed == 0
+    assert wrong <= 0.05 * 4 * total

@@ -34,7 +34,7 @@ __all__ = ["ExploreOutcome", "FrontierExplorer", "View"]
 
 #: Decide on a junction once its centre is this close ahead of the camera (m): nearer, every
 #: opening fills enough pixels.
-DECIDE_WITHIN = 0.35
+DECIDE_WITHIN = 0.3
 #: Cosine of the largest angle between the camera and the pipe axis at which it looks.
 LOOKING_ALONG = 0.97
 #: Stop reasons the explorer recovers from (backs up, tries again).
@@ -93,24 +93,25 @@ class FrontierExplorer:
         cat = self.view.catalogue
         skip = 0.0 if node.kind == "end" else max(cat.tee_arm, cat.bend_radius) + 0.05
 
-        def look(obs) -> bool:  # type: ignore[no-untyped-def]
+        def look(obs):  # type: ignore[no-untyped-def]  # -> the junction's centre or None
             if float(np.dot(obs.forward, t)) < LOOKING_ALONG:
-                return False  # still turning: the image does not look down the outlet
+                return None  # still turning: the image does not look down the outlet
             cam_a = float(np.dot(obs.camera - node.position, t))
             tip_a = float(np.dot(obs.tip - node.position, t))
             pts = hit_points(obs.depth, obs.camera, obs.rays, obs.far)
             seen = detect_junction(pts, node.position, leaving, max(skip, tip_a), cat)
             if seen is None:
-                return False
+                return None
             ahead = float(np.dot(seen.centre - node.position, t)) - cam_a
             if ahead > DECIDE_WITHIN:
-                return False
+                return None
             found.append(seen)
             # decide when two looks in a row agree (a glimpse of a wall is no opening)
             last = found[-2] if len(found) > 1 else None
-            return (last is not None and last.kind == seen.kind
-                    and set(last.outlets) == set(seen.outlets)
-                    and np.allclose(last.centre, seen.centre))
+            agree = (last is not None and last.kind == seen.kind
+                     and set(last.outlets) == set(seen.outlets)
+                     and np.allclose(last.centre, seen.centre))
+            return seen.centre if agree else None
         return look
 
     # ---- deciding -------------------------------------------------------------------------

@@ -104,16 +104,16 @@ class MapController(ScriptedController):
         m.rear_s = route.line.project(m.rear())
         m.best_mid_s = route.line.project(m.middle())
 
-    def drive_looking(self, s_goal: float, look: Callable[[], bool], every: int = 5) -> bool:
+    def drive_looking(self, s_goal: float, look: Callable[[], object], every: int = 5) -> bool:
         """:meth:`drive_to` ``s_goal``, asking ``look()`` every ``every`` control steps; stops
-        when it answers True (returns whether it did)."""
+        when it answers something other than None (returns whether it did)."""
         c = self.cfg
         self._move(f"explore to s={s_goal:.3f}")
         self.watch(lambda: self.tip_s)
         seen = False
         n = 0
         while self.tip_s < s_goal:
-            if n % every == 0 and look():
+            if n % every == 0 and look() is not None:
                 seen = True
                 break
             n += 1
@@ -249,9 +249,10 @@ class RobotView:
                            s.odometry(pos), rays, depth, s.camera.config.far,
                            ctl.q(), w.data.qvel[w.wheel_dof].copy())
 
-    def follow(self, leg: Leg, look: Callable[[Observation], bool]) -> str:
+    def follow(self, leg: Leg, look: Callable[[Observation], np.ndarray | None]) -> str:
         """Drive ``leg`` (odometry frame): to its junction, roll, through it, then on,
-        calling ``look`` every few control steps. Returns ``seen`` when ``look`` said stop,
+        calling ``look`` every few control steps. Returns ``seen`` when ``look`` returned a junction
+        centre (odometry frame) — at once in a straight, out of a corner driven through —,
         ``end`` at the end of the line, else the reason the run stopped (``jammed``, ``fell``,
         ``timeout`` …)."""
         s = self.__sim
@@ -263,13 +264,20 @@ class RobotView:
         ctl.set_route(route)
         if leg.bend is not None and leg.bend.branch is not None:
             ctl.branch[0] = np.array(leg.bend.branch, float)
-        seen_turning: list[bool] = []
+        seen_turning: list[float] = []
+        cat = s.catalogue
+        ahead_room = max(cat.tee_arm, cat.bend_radius) + ctl.cfg.roll_clearance
 
         def watch_turn(_: object) -> str | None:
-            if not seen_turning and look(self.observe()):
-                seen_turning.append(True)
-            # driven through (not steered): stop once out of it, before the next junction
-            if seen_turning and not ctl.needs_steering(bend) and ctl.tip_s > bend.s_exit:
+            if not seen_turning:
+                centre = look(self.observe())
+                if centre is not None:
+                    s_next = route.line.project(np.asarray(centre, float) - s.offset)
+                    seen_turning.append(min(bend.s_exit + self.robot_length + 0.03,
+                                            s_next - ahead_room))
+            # driven through (not steered): stop with the robot out of it if the next
+            # junction leaves room, else at that junction's stop point
+            if seen_turning and not ctl.needs_steering(bend) and ctl.tip_s > seen_turning[0]:
                 return "seen"
             return None
         try:
