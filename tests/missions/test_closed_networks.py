@@ -33,7 +33,8 @@ def test_longitudinal_first_tee_gives_one_loop(seed: int, loops: object, p_trans
 
 
 def test_random_loops_follow_the_first_tee() -> None:
-    """With loops drawn, longitudinal first tees never give two loops; transversal ones give both."""
+    """With loops drawn, a longitudinal first tee never gives two loops; transversal ones give
+    one or two."""
     config = NetworkConfig.from_options(closed=True, loops="random", p_transversal=0.5)
     seen: set[tuple[str, int]] = set()
     for seed in range(40):

@@ -15,13 +15,14 @@ from piratenav.missions.mapping import Catalogue, Detection, TopoMap, detect_jun
 from piratenav.missions.score import map_errors, true_map
 from piratenav.pipes.config import NetworkConfig
 from piratenav.pipes.generate import generate
+from piratenav.pipes.network import PipeNetwork
 from piratenav.sim.camera import CameraConfig, DepthCamera
 
 SRC = Path(__file__).resolve().parents[2] / "src" / "piratenav" / "missions"
 
 
 @pytest.fixture(scope="module")
-def loop():  # type: ignore[no-untyped-def]
+def loop() -> PipeNetwork:
     """One transversal tee closed by a loop: tee at (0.75, 0, 0), run along ±y."""
     net = generate(NetworkConfig.from_options(closed=True, loops=1, p_transversal=0.75),
                    np.random.default_rng(1))
@@ -30,14 +31,15 @@ def loop():  # type: ignore[no-untyped-def]
     return net
 
 
-def _look(net, position, forward, up=(0.0, 0.0, 1.0)):  # type: ignore[no-untyped-def]
+def _look(net: PipeNetwork, position: tuple[float, ...] | np.ndarray,
+          forward: tuple[float, ...], up: tuple[float, ...] = (0.0, 0.0, 1.0)) -> np.ndarray:
     cam = DepthCamera(net, CameraConfig(far=2.0))
     pos, fwd, upv = (np.asarray(v, float) for v in (position, forward, up))
     depth = cam.render(pos, fwd, upv)
     return hit_points(depth, pos, cam.world_directions(fwd, upv), 2.0)
 
 
-def test_detects_a_transversal_tee_ahead(loop) -> None:  # type: ignore[no-untyped-def]
+def test_detects_a_transversal_tee_ahead(loop: PipeNetwork) -> None:
     pts = _look(loop, (0.5, 0.0, -0.02), (1.0, 0.0, 0.0))
     seen = detect_junction(pts, np.zeros(3), (1, 0, 0), 0.5, Catalogue())
     assert seen is not None and seen.kind == "tee"
@@ -45,7 +47,7 @@ def test_detects_a_transversal_tee_ahead(loop) -> None:  # type: ignore[no-untyp
     assert set(seen.outlets) == {(0, 1, 0), (0, -1, 0)}
 
 
-def test_detects_a_smooth_corner_and_nothing_in_a_plain_pipe(loop) -> None:  # type: ignore[no-untyped-def]
+def test_detects_a_smooth_corner_and_nothing_in_a_plain_pipe(loop: PipeNetwork) -> None:
     tee = np.array([0.75, 0.0, 0.0])
     vertices = [n["position"] for n in true_map(loop)["nodes"] if n["kind"] == "corner"]
     vertex = np.array([0.75, 0.45, 0.0])
@@ -80,7 +82,7 @@ def test_loop_closes_at_a_mapped_junction_and_map_file_format(tmp_path: Path) ->
     assert len(data["edges"]) == 6 and data["edges"][0] == [0, 1, 0.75]
 
 
-def test_true_map_and_map_errors(loop) -> None:  # type: ignore[no-untyped-def]
+def test_true_map_and_map_errors(loop: PipeNetwork) -> None:
     truth = true_map(loop)
     assert sorted(n["kind"] for n in truth["nodes"]) == ["corner"] * 4 + ["end", "tee"]
     assert len(truth["edges"]) == 6

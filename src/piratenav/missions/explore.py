@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import heapq
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Callable, Protocol
 
 import numpy as np
 
@@ -25,6 +25,7 @@ from piratenav.missions.mapping import (
     Leg,
     LegBend,
     MapNode,
+    Observation,
     TopoMap,
     detect_junction,
     hit_points,
@@ -53,10 +54,7 @@ class View(Protocol):
 
     def begin(self) -> None: ...
 
-    def observe(self):  # type: ignore[no-untyped-def]  # -> Observation
-        ...
-
-    def follow(self, leg, look) -> str: ...  # type: ignore[no-untyped-def]
+    def follow(self, leg: Leg, look: Callable[[Observation], np.ndarray | None]) -> str: ...
 
     def recover(self, back: float = 0.08) -> bool: ...
 
@@ -88,12 +86,13 @@ class FrontierExplorer:
         self.log: list[str] = []
 
     # ---- seeing ---------------------------------------------------------------------------
-    def _looker(self, node: MapNode, leaving: Dir, found: list[Detection]):  # type: ignore[no-untyped-def]
+    def _looker(self, node: MapNode, leaving: Dir, found: list[Detection]
+                ) -> Callable[[Observation], np.ndarray | None]:
         t = np.array(leaving, float)
         cat = self.view.catalogue
         skip = 0.0 if node.kind == "end" else max(cat.tee_arm, cat.bend_radius) + 0.05
 
-        def look(obs):  # type: ignore[no-untyped-def]  # -> the junction's centre or None
+        def look(obs: Observation) -> np.ndarray | None:
             if float(np.dot(obs.forward, t)) < LOOKING_ALONG:
                 return None  # still turning: the image does not look down the outlet
             cam_a = float(np.dot(obs.camera - node.position, t))
@@ -161,7 +160,7 @@ class FrontierExplorer:
         return None
 
     # ---- acting ---------------------------------------------------------------------------
-    def _drive(self, leg, node: MapNode, leaving: Dir) -> tuple[str, Detection | None]:  # type: ignore[no-untyped-def]
+    def _drive(self, leg: Leg, node: MapNode, leaving: Dir) -> tuple[str, Detection | None]:
         for attempt in range(self.retries + 1):
             found: list[Detection] = []
             reason = self.view.follow(leg, self._looker(node, leaving, found))

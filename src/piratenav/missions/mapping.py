@@ -7,8 +7,8 @@ catalogue lengths, so junction centres lie on a lattice along each pipe axis.
 
 * :func:`detect_junction` reads the depth image's hit points (world frame from odometry) around
   the pipe the robot is in: points reaching far past its bore on one side lie in an opening
-  (a tee's branch, the pipe after a corner); the central rays tell whether the pipe goes on (a tee's run) or ends in
-  a wall (a corner).
+  (a tee's branch, the pipe after a corner); a wall across the axis tells whether the pipe
+  goes on (a tee's run) or ends (a corner).
 * :class:`TopoMap` holds nodes (tee, corner, end) with their ports and edges with lengths;
   a junction seen again within ``match_tolerance`` is the same node (loops close there).
 
@@ -28,8 +28,8 @@ from typing import Any, Iterable, Literal
 
 import numpy as np
 
-__all__ = ["Catalogue", "Detection", "Dir", "Leg", "LegBend", "MapNode", "TopoMap", "axis_dir", "detect_junction",
-           "hit_points"]
+__all__ = ["Catalogue", "Detection", "Dir", "Leg", "LegBend", "MapNode", "Observation", "TopoMap",
+           "axis_dir", "detect_junction", "hit_points"]
 
 NodeKind = Literal["tee", "corner", "end"]
 #: An axis direction as a tuple of three integers (one ±1), hashable.
@@ -125,20 +125,21 @@ def detect_junction(points: np.ndarray, origin: np.ndarray, travel: Dir, ahead_o
     ``travel``, from wall hit points (:func:`hit_points`), or None when none is seen.
 
     The hit points are cut into slices 2 cm thick along the axis. In each slice, the wall's
-    reach towards each of the four axis directions across ``travel`` is the farthest point
-    lying that way; a side reaching more than 4 mm past the slice's second-shortest reach
-    (and past the bore just before the first opening) is open there (a tee's branch or run, the pipe after a corner; with fewer than three sides in
-    view, past the bore radius just ahead). Comparing within a slice keeps
-    wide pipes, reducers and a corner's offset cross-sections from looking like openings. The
-    far wall of every opening faces the camera at ``centre + r`` along the axis, so the centre
-    is the farthest open point minus the bore radius ``r``; a side counts only where it opens
-    within the junction's width of that point (the wall just ahead), snapped to
-    the catalogue lattice. The pipe goes on straight (a tee's run) when no wall crosses the
+    reach towards each of the four axis directions across ``travel`` is the farthest point lying
+    that way; a side reaching more than 4 mm past the slice's second-shortest reach (and past
+    the bore just before the first opening) is open there (a tee's branch or run, the pipe after
+    a corner; with fewer than three sides in view, past the bore radius just ahead). Comparing
+    within a slice keeps wide pipes, reducers and a corner's offset cross-sections from looking
+    like openings. The far wall of every opening faces the camera at ``centre + r`` along the
+    axis, so the centre is the farthest open point minus the bore radius ``r`` (of the wall just
+    ahead), snapped to the catalogue lattice; a side counts only where it opens within the
+    junction's width of that point. The pipe goes on straight (a tee's run) when no wall crosses the
     axis (points within half the bore radius of it) before well past the opening; where one
-    does, that wall (its median point) places the junction better (seen from afar, only the
-    near part of a corner's outlet shows): a tee's far wall lies ``r`` past its centre, a
-    mitred corner's too, a smooth corner's outer wall crosses the axis ``√((R + r)² − R²) − R``
-    from it."""
+    does, that wall (its median point) places the junction better (seen from afar, only the near
+    part of a corner's outlet shows): a tee's far wall lies ``r`` past its centre, a mitred
+    corner's too, a smooth corner's outer wall crosses the axis ``√((R + r)² − R²) − R`` from
+    it.
+    """
     t = np.array(travel, dtype=float)
     rel = np.asarray(points, float) - np.asarray(origin, float)[None, :]
     a = rel @ t
@@ -311,3 +312,32 @@ class Leg:
     travel: Dir
     bend: LegBend | None = None
     length: float = 6.0
+
+
+@dataclass(frozen=True)
+class Observation:
+    """One reading of the robot's sensors; positions in the odometry frame (metres)."""
+
+    time: float
+    tip: np.ndarray
+    rear: np.ndarray
+    camera: np.ndarray
+    #: Unit ray directions of the depth image's pixels, (3, H·W), and the depth (H, W).
+    rays: np.ndarray
+    depth: np.ndarray
+    far: float
+    joint_angles: np.ndarray
+    wheel_speeds: np.ndarray
+
+    @property
+    def forward(self) -> np.ndarray:
+        """The camera's viewing direction (unit)."""
+        f = self.rays.mean(axis=1)
+        return f / np.linalg.norm(f)
+
+    @property
+    def centre_depth(self) -> float:
+        """Depth the central pixels read (inf when they see no wall within ``far``)."""
+        h, w = self.depth.shape
+        d = float(np.min(self.depth[h // 2 - 1:h // 2 + 1, w // 2 - 1:w // 2 + 1]))
+        return math.inf if d >= self.far * 0.999 else d

@@ -20,7 +20,7 @@ from typing import Callable
 import numpy as np
 
 from piratenav.control import RunStopped, ScriptedConfig, ScriptedController
-from piratenav.missions.mapping import Catalogue, Dir, Leg, LegBend, axis_dir
+from piratenav.missions.mapping import Catalogue, Leg, LegBend, Observation, axis_dir
 from piratenav.pipes.network import PipeNetwork
 from piratenav.pipes.route import Bend, Polyline, RouteLine, roll_angle, wrap_angle
 from piratenav.robot.model import RobotConfig
@@ -31,35 +31,6 @@ __all__ = ["Leg", "LegBend", "MapController", "Observation", "RobotView", "Simul
 
 #: Depth camera of the explorer: the robot's 64×64, 90° camera, seeing up to 2 m.
 EXPLORE_CAMERA = CameraConfig(far=2.0)
-
-
-@dataclass(frozen=True)
-class Observation:
-    """One reading of the robot's sensors; positions in the odometry frame (metres)."""
-
-    time: float
-    tip: np.ndarray
-    rear: np.ndarray
-    camera: np.ndarray
-    #: Unit ray directions of the depth image's pixels, (3, H·W), and the depth (H, W).
-    rays: np.ndarray
-    depth: np.ndarray
-    far: float
-    joint_angles: np.ndarray
-    wheel_speeds: np.ndarray
-
-    @property
-    def forward(self) -> np.ndarray:
-        """The camera's viewing direction (unit)."""
-        f = self.rays.mean(axis=1)
-        return f / np.linalg.norm(f)
-
-    @property
-    def centre_depth(self) -> float:
-        """Depth the central pixels read (inf when they see no wall within ``far``)."""
-        h, w = self.depth.shape
-        d = float(np.min(self.depth[h // 2 - 1:h // 2 + 1, w // 2 - 1:w // 2 + 1]))
-        return math.inf if d >= self.far * 0.999 else d
 
 
 class _Everything:

@@ -65,7 +65,8 @@ def map_errors(found: dict[str, Any], truth: dict[str, Any], tolerance: float = 
     match: dict[int, int] = {}
     for t in truth["nodes"]:
         near = [n for n in found["nodes"]
-                if np.linalg.norm(np.asarray(n["position"]) - np.asarray(t["position"])) <= tolerance
+                if np.linalg.norm(np.asarray(n["position"]) - np.asarray(t["position"]))
+                <= tolerance
                 and n["id"] not in match.values()]
         if not near:
             errors.append(f"missing {t['kind']} at {np.round(t['position'], 3).tolist()}")
@@ -78,7 +79,8 @@ def map_errors(found: dict[str, Any], truth: dict[str, Any], tolerance: float = 
     if extra > 0:
         errors.append(f"{extra} extra node(s)")
     back = {v: k for k, v in match.items()}
-    mapped = {tuple(sorted((back.get(a, -1 - a), back.get(b, -1 - b)))) for a, b, _ in found["edges"]}
+    mapped = {tuple(sorted((back.get(a, -1 - a), back.get(b, -1 - b))))
+              for a, b, _ in found["edges"]}
     want = {tuple(e) for e in truth["edges"]}
     if mapped != want:
         errors.append(f"adjacency differs: {len(want - mapped)} edge(s) missing, "
