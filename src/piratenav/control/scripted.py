@@ -25,6 +25,7 @@ from piratenav.control.turning import TurningController
 from piratenav.pipes.goals import Goal
 from piratenav.pipes.network import PipeNetwork
 from piratenav.pipes.route import Bend, plan_scripted_route, route_line
+from piratenav.robot.clamping import check_clamping_range
 from piratenav.robot.model import RobotConfig
 from piratenav.sim.world import WindowConfig, build_world
 
@@ -92,7 +93,10 @@ def start_run(network: PipeNetwork, order: Sequence[int], seed: int, start_roll:
     """The world and controller of a route run: the start roll drawn from ``seed`` (uniform in
     [−π, π), unless ``start_roll``), the time limit 60 s plus 60 s per bend unless
     ``max_sim_time``; ``window`` simulates only the pipe near the robot (long networks).
-    Returns (controller, roll, the seed's generator after the roll)."""
+    Returns (controller, roll, the seed's generator after the roll). A network with a pipe
+    outside the robot's clamping range is refused first (an :class:`InputError` on
+    ``diameter``)."""
+    check_clamping_range(network, robot)
     rng = np.random.default_rng(seed)
     roll = float(rng.uniform(-math.pi, math.pi)) if start_roll is None else float(start_roll)
     world = build_world(network, robot, roll=roll, window=window)

@@ -10,6 +10,7 @@ sub-policies.
 
 from piratenav.hierarchy.options import (
     OPTIONS,
+    BackUp,
     LearnedClampDrive,
     Option,
     OptionContext,
@@ -31,7 +32,7 @@ from piratenav.hierarchy.traverse import (
 )
 
 __all__ = [
-    "OPTIONS", "HierarchyResult", "LearnedClampDrive", "Option", "OptionContext", "OptionRun",
+    "OPTIONS", "BackUp", "HierarchyResult", "LearnedClampDrive", "Option", "OptionContext", "OptionRun",
     "OptionSpec", "Outcome", "Registry", "ScriptedDrive", "ScriptedRotate", "ScriptedTurn",
     "Situation", "TopLevel", "build_registry", "run_hierarchy", "subgoal_of",
 ]

@@ -83,9 +83,9 @@ class Situation:
     """What the top level asks of an option: where on the route it stands and the subgoal."""
 
     #: ``drive``: a straight run (straights, reducers) up to ``s_goal``; ``rotate``/``turn``:
-    #: the bend ``bend``.
-    kind: Literal["drive", "rotate", "turn"]
-    #: Route arclength (m) of the front tip where a drive ends.
+    #: the bend ``bend``; ``back_up``: reverse to ``s_goal``.
+    kind: Literal["drive", "rotate", "turn", "back_up"]
+    #: Route arclength (m) of the front tip where a drive (a back-up) ends.
     s_goal: float
     #: Route arclength where the run began (the exit of the bend before it, or the start).
     s_from: float = 0.0
@@ -173,24 +173,64 @@ class ScriptedTurn(Option):
     clear_margin: float = 0.01
 
     def run(self, ctx: OptionContext, situation: Situation) -> Outcome:
+        ticks = ctx.ctl.ticks
+        self.enter(ctx, situation)
+        self.back(ctx, situation)
+        return Outcome(True, "through", ctx.ctl.ticks - ticks)
+
+    def enter(self, ctx: OptionContext, situation: Situation) -> None:
+        """The enter-turn half: check the subgoal selects the route's outlet, then steer
+        through the bend."""
         bend = situation.bend
         assert bend is not None
-        ctl = ctx.ctl
-        net = ctl.world.network
+        net = ctx.ctl.world.network
         if situation.subgoal is not None:
             port = resolve_goal(net, bend.element, situation.subgoal)[1]  # type: ignore[arg-type]
             if port != bend.exit:
                 raise InputError("subgoal", f"{situation.subgoal!r} selects port {port} of "
                                             f"element {bend.element}; the route leaves by "
                                             f"{bend.exit}")
-        ticks = ctl.ticks
-        ctl.steer(bend)
+        ctx.ctl.steer(bend)
+
+    def back(self, ctx: OptionContext, situation: Situation) -> None:
+        """The back-turn half: drive on until the rear tip is ``clear_margin`` past the bend's
+        exit port (at most to ``s_goal``)."""
+        bend = situation.bend
+        assert bend is not None
+        ctl = ctx.ctl
         clear = bend.s_exit + self.clear_margin
         if ctl.rear_s < clear and not ctl.at_end():
             goal = min(ctl.tip_s + (clear - ctl.rear_s), situation.s_goal)
             if goal > ctl.tip_s:
                 ctl.drive_to(goal)
-        return Outcome(True, "through", ctl.ticks - ticks)
+
+
+class BackUp(Option):
+    """The back-up/retry primitive the top level recovers with (§4.4: a robot stuck in a
+    junction): stop, clamp both halves afresh (roll joint aligned) and drive backwards,
+    clamped, until the front tip is back at ``situation.s_goal`` (not behind the start),
+    then clamp again. Ends there, or after ``timeout`` of reversing."""
+
+    name = "back_up"
+    source: Source = "scripted"
+
+    def __init__(self, timeout: float = 8.0) -> None:
+        self.timeout = timeout
+
+    def run(self, ctx: OptionContext, situation: Situation) -> Outcome:
+        ctl = ctx.ctl
+        ticks = ctl.ticks
+        ctl.wheels = np.zeros(6)
+        ctl.watch(None)
+        ctl.sync_from_world()
+        ctl.clamp("both")
+        ctl.align_halves()
+        goal = max(situation.s_goal, ctl.monitor.start_tip_s)
+        if goal < ctl.tip_s:
+            ctl.drive(-ctl.cfg.slow_speed, until=lambda: ctl.tip_s <= goal,
+                      timeout=self.timeout, progress=lambda: -ctl.tip_s)
+        ctl.clamp("both")
+        return Outcome(True, "backed up", ctl.ticks - ticks)
 
 
 # ---- the learned clamp drive ------------------------------------------------------------------
@@ -350,12 +390,18 @@ class Registry:
     scripted: dict[str, Option]
     #: Why each option is what it is (``learned: <model>``, ``scripted: no learned adapter``...).
     why: dict[str, str]
+    #: Whether learned options were asked for (then a scripted one is a substitute).
+    learned: bool = True
 
     def __getitem__(self, name: str) -> Option:
         return self.options[name]
 
     def fallback(self, name: str) -> Option:
         return self.scripted[name]
+
+    def wants_learned(self, name: str) -> bool:
+        """Learned options were asked for, but ``name`` has none (or none that ships)."""
+        return self.learned and name in self.options and self.options[name].source == "scripted"
 
     def describe(self) -> dict[str, str]:
         return {name: opt.label for name, opt in self.options.items()}
@@ -389,4 +435,4 @@ def build_registry(*, learned: bool = True, available: list[str] | None = None,
             options[name] = spec.learned(paths)
             model = getattr(options[name], "path", None)
             why[name] = f"learned: {model}" if model is not None else "learned"
-    return Registry(options, scripted, why)
+    return Registry(options, scripted, why, learned)

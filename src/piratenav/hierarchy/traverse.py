@@ -15,6 +15,14 @@ straight runs. For each run and bend the top level invokes, in order:
 3. ``turn`` through the bend (subgoal: ``left``/``right`` where it names the outlet, else the
    Table 4.1 direction, §4.3.3; fig. 4.2).
 
+An option that jams (no progress for ``jam_time``) or, learned, stalls hands back to the top
+level. With ``fallback`` a failed learned drive hands over to the scripted drive (a fallback);
+otherwise — and for a jammed scripted option — the top level *recovers*: the ``back_up``
+option reverses, clamped, a little (a drive) or to the stop point before the bend (a turn),
+and the option is retried, at most ``retries`` times, before the run ends with the option's
+failure as its reason. Scripted options run where a learned one was asked for (no policy
+ships, or its initiation condition does not hold) count as *substitutes*.
+
 Whenever a learned option ends, the scripted controller takes over its state (servo targets,
 apex modes), clamps both halves again and, if the option left the roll joint turned, aligns
 the two halves (``take_over(scripted)`` in the log), so every option starts from a clamped,
@@ -40,6 +48,7 @@ from piratenav.control import (
 )
 from piratenav.errors import InputError
 from piratenav.hierarchy.options import (
+    BackUp,
     Option,
     OptionContext,
     Outcome,
@@ -89,6 +98,9 @@ class HierarchyResult(RunResult):
 
     log: list[OptionRun]
     fallbacks: int
+    #: Back-up/retry recoveries, and scripted options run where a learned one was wanted.
+    recoveries: int = 0
+    substitutes: int = 0
     #: The option chosen for each name (``clamp_drive(learned)`` ...) and why.
     registry: dict[str, str]
     why: dict[str, str]
@@ -113,9 +125,16 @@ class HierarchyResult(RunResult):
     def learned_distance(self) -> float:
         return float(sum(r.distance for r in self.log if r.option.endswith("(learned)")))
 
+    @property
+    def learned_share(self) -> float:
+        """The learned options' share of the distance driven (0 when none was driven)."""
+        return min(1.0, self.learned_distance / self.distance) if self.distance > 0 else 0.0
+
     def to_dict(self) -> dict[str, Any]:
         return {**super().to_dict(), "options": self.options(), "fallbacks": self.fallbacks,
+                "recoveries": self.recoveries, "substitutes": self.substitutes,
                 "learned_distance": round(self.learned_distance, 3),
+                "learned_share": round(self.learned_share, 3),
                 "registry": self.registry, "log": [r.to_dict() for r in self.log]}
 
 
@@ -139,13 +158,25 @@ def subgoal_of(network: PipeNetwork, bend: Bend) -> Goal | None:
 
 
 class TopLevel:
-    """The top-level controller of §4.1 over one running simulation (see module doc)."""
+    """The top-level controller of §4.1 over one running simulation (see module doc).
 
-    def __init__(self, ctx: OptionContext, registry: Registry) -> None:
+    ``fallback``: a learned option that fails may hand over to its scripted version (counted
+    in ``fallbacks``); without it the top level backs up and retries the learned option.
+    ``retries``: back-up/retry recoveries per drive or turn before the run ends with the
+    option's failure (counted in ``recoveries``)."""
+
+    def __init__(self, ctx: OptionContext, registry: Registry, *, fallback: bool = True,
+                 retries: int = 2) -> None:
         self.ctx = ctx
         self.registry = registry
         self.log: list[OptionRun] = []
         self.fallbacks = 0
+        self.recoveries = 0
+        #: Scripted options run because the learned one wanted has no policy or cannot start.
+        self.substitutes = 0
+        self.fallback_allowed = fallback
+        self.retries = retries
+        self.back_up = BackUp()
 
     @property
     def ctl(self) -> ScriptedController:
@@ -157,18 +188,25 @@ class TopLevel:
         return int(r.elements[i])
 
     def invoke(self, option: Option, situation: Situation, fallback: bool = False) -> Outcome:
-        """Run ``option`` to its termination and record it."""
+        """Run ``option`` to its termination and record it; a jam ends the option (not the
+        run) with ``ok`` false, so the caller can recover."""
         ctl = self.ctl
         t0, s0, element = ctl.time, ctl.tip_s, self._element_at_tip()
-        subgoal = situation.subgoal if situation.kind != "drive" else None
+        subgoal = situation.subgoal if situation.kind in ("rotate", "turn") else None
         ticks = ctl.ticks
+        if option.source == "scripted" and self.registry.wants_learned(option.name):
+            self.substitutes += 1
         try:
             outcome = option.run(self.ctx, situation)
         except RunStopped as stop:
             self.log.append(OptionRun(option.label, t0, ctl.time - t0, s0, ctl.tip_s - s0,
                                       element, False, stop.reason, ctl.ticks - ticks, subgoal,
                                       fallback))
-            raise
+            if stop.reason != "jammed":
+                raise
+            ctl.wheels = np.zeros(6)
+            ctl.watch(None)
+            return Outcome(False, stop.reason, ctl.ticks - ticks)
         self.log.append(OptionRun(option.label, t0, ctl.time - t0, s0, ctl.tip_s - s0, element,
                                   outcome.ok, outcome.reason, outcome.steps, subgoal, fallback))
         if option.source == "learned":
@@ -195,22 +233,60 @@ class TopLevel:
         self.log.append(OptionRun("take_over(scripted)", t0, ctl.time - t0, s0, ctl.tip_s - s0,
                                   element, True, "clamped", ctl.ticks - ticks, round(q_roll, 3)))
 
+    def recover(self, s_back: float, failed: Outcome, label: str, attempt: int) -> None:
+        """Back up to ``s_back`` after ``failed`` (the back-up/retry primitive), or end the run
+        with the failure when the retries are spent."""
+        if attempt >= self.retries:
+            raise RunStopped(f"{label} {failed.reason}")
+        self.recoveries += 1
+        outcome = self.invoke(self.back_up, Situation("back_up", s_back))
+        if not outcome.ok:
+            raise RunStopped(f"back_up {outcome.reason}")
+
     def drive(self, situation: Situation) -> None:
-        """The ``clamp_drive`` option along a straight run, with the scripted fallback."""
-        if situation.s_goal - self.ctl.tip_s <= 0.005:
-            return  # nothing left of this run (the previous turn ended at the stop point)
+        """The ``clamp_drive`` option along a straight run: the scripted fallback when allowed,
+        back-up/retry otherwise."""
         option = self.registry["clamp_drive"]
         scripted = self.registry.fallback("clamp_drive")
-        if not option.can_start(self.ctx, situation):
-            self.invoke(scripted, situation)
-            return
-        outcome = self.invoke(option, situation)
-        if not outcome.ok and option is not scripted:
-            self.fallbacks += 1
-            self.invoke(scripted, situation, fallback=True)
-        elif situation.s_goal - self.ctl.tip_s > 0.005:
-            # the learned drive stops short of an open end (end_slack): the rest, slowly
-            self.invoke(scripted, situation)
+        for attempt in range(self.retries + 1):
+            if situation.s_goal - self.ctl.tip_s <= 0.005:
+                return  # nothing left of this run (the previous turn ended at the stop point)
+            label = scripted.label
+            if not option.can_start(self.ctx, situation):
+                outcome = self.invoke(scripted, situation)
+            else:
+                label = option.label
+                outcome = self.invoke(option, situation)
+                if not outcome.ok and option is not scripted and self.fallback_allowed:
+                    self.fallbacks += 1
+                    outcome = self.invoke(scripted, situation, fallback=True)
+                elif outcome.ok and situation.s_goal - self.ctl.tip_s > 0.005:
+                    # the learned drive stops short of an open end (end_slack): the rest, slowly
+                    outcome = self.invoke(scripted, situation)
+            if outcome.ok:
+                return
+            self.recover(max(self.ctl.tip_s - RETRY_BACK, situation.s_from), outcome, label,
+                         attempt)
+
+    def turn(self, bend: Bend, stop: float, s_next: float, s_from: float) -> None:
+        """``rotate`` (when the roll is off) and ``turn`` through ``bend``; a jammed turn backs
+        up to the stop point ``stop`` before the bend, rolls again and retries."""
+        ctl = self.ctl
+        for attempt in range(self.retries + 1):
+            rotate = self.registry["rotate"]
+            roll = ctl.required_roll(bend)
+            rot = Situation("rotate", stop, s_from, bend, roll)
+            if not ctl.roll_ok(roll) and rotate.can_start(self.ctx, rot):
+                outcome = self.invoke(rotate, rot)
+                if not outcome.ok:
+                    self.recover(min(stop, ctl.tip_s), outcome, rotate.label, attempt)
+                    continue
+            turn = self.registry["turn"]
+            outcome = self.invoke(turn, Situation("turn", s_next, s_from, bend,
+                                                  subgoal_of(ctl.world.network, bend)))
+            if outcome.ok:
+                return
+            self.recover(min(stop, ctl.tip_s), outcome, turn.label, attempt)
 
     def run(self) -> str:
         """Traverse the route; the reason it ended (``reached target`` on success)."""
@@ -226,28 +302,24 @@ class TopLevel:
                 self.drive(Situation("drive", stop, s_from, final=final))
                 if final:
                     break
-                bend = bends[k]
-                rotate = self.registry["rotate"]
-                roll = ctl.required_roll(bend)
-                rot = Situation("rotate", stop, s_from, bend, roll)
-                if not ctl.roll_ok(roll) and rotate.can_start(self.ctx, rot):
-                    self.invoke(rotate, rot)
-                turn = self.registry["turn"]
-                self.invoke(turn, Situation("turn", stops[k + 1], s_from, bend,
-                                            subgoal_of(ctl.world.network, bend)))
-                s_from = bend.s_exit
+                self.turn(bends[k], stop, stops[k + 1], s_from)
+                s_from = bends[k].s_exit
             return ctl.finish()
         except RunStopped as stop:
             ctl.wheels = np.zeros(6)
             return stop.reason
 
 
+#: How far a failed drive backs up before it retries (m).
+RETRY_BACK = 0.08
+
+
 def run_hierarchy(network: PipeNetwork, *, target: int | None = None, seed: int = 0,
                   registry: Registry | None = None, max_sim_time: float | None = None,
                   on_frame: FrameCallback | None = None, frame_every: int = 4,
                   config: ScriptedConfig | None = None, robot: RobotConfig | None = None,
-                  start_roll: float | None = None, window: WindowConfig | None = None
-                  ) -> HierarchyResult:
+                  start_roll: float | None = None, window: WindowConfig | None = None,
+                  fallback: bool = True, retries: int = 2) -> HierarchyResult:
     """Traverse ``network`` from its start port to the far end of ``target`` (default: the last
     straight added, §5.2) with the top level over the options of ``registry`` (default
     :func:`~piratenav.hierarchy.options.build_registry`: the shipped policies where an adapter
@@ -257,7 +329,9 @@ def run_hierarchy(network: PipeNetwork, *, target: int | None = None, seed: int 
     does (same seed, same start), then the generator of the learned options' action noise.
     ``max_sim_time`` defaults to 60 s plus 60 s per bend; ``on_frame(world)`` runs every
     ``frame_every`` control steps of 0.01 s. ``window``: simulate only the pipe near the
-    robot (long networks; default: the whole network).
+    robot (long networks; default: the whole network). ``fallback`` and ``retries``: see
+    :class:`TopLevel`. A network with a pipe outside the robot's clamping range is refused
+    before anything runs (:func:`~piratenav.robot.clamping.check_clamping_range`).
     """
     t_wall = time.perf_counter()
     check_run_options(frame_every, max_sim_time)
@@ -266,12 +340,13 @@ def run_hierarchy(network: PipeNetwork, *, target: int | None = None, seed: int 
     ctl, roll, rng = start_run(network, order, seed, start_roll, robot, config, max_sim_time,
                                on_frame, frame_every, window)
     noise = np.random.default_rng(int(rng.integers(2**63)))
-    top = TopLevel(OptionContext(ctl, noise), registry)
+    top = TopLevel(OptionContext(ctl, noise), registry, fallback=fallback, retries=retries)
     reason = top.run()
     return HierarchyResult(
         success=reason == "reached target", reason=reason, sim_time=ctl.time,
         distance=ctl.monitor.distance, elements_visited=list(ctl.monitor.visited),
         route=order, target=tgt, start_roll=roll, seed=int(seed), log=top.log,
-        fallbacks=top.fallbacks, registry=registry.describe(), why=dict(registry.why),
+        fallbacks=top.fallbacks, recoveries=top.recoveries, substitutes=top.substitutes,
+        registry=registry.describe(), why=dict(registry.why),
         wall_time=time.perf_counter() - t_wall, problems=ctl.monitor.all_problems(),
     )
