@@ -15,6 +15,10 @@ def _register_envs() -> None:
     for row in TASKS:
         if row.env_id not in gymnasium.registry:
             gymnasium.register(id=row.env_id, entry_point=row.env)
+    # the top level's environment (§4.4): options over the tasks' policies, not a task row
+    if "piratenav/Traverse-v0" not in gymnasium.registry:
+        gymnasium.register(id="piratenav/Traverse-v0",
+                           entry_point="piratenav.hierarchy.traverse_env:TraverseEnv")
 
 
 _register_envs()

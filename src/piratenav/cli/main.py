@@ -21,12 +21,12 @@ class _Parser(argparse.ArgumentParser):
 def build_parser() -> argparse.ArgumentParser:
     """The parser of every command group."""
     from piratenav import __version__
-    from piratenav.cli import demo, network, rl, sim, tune
+    from piratenav.cli import demo, network, rl, sim, traverse, tune
 
     parser = _Parser(prog="piratenav", description=__doc__)
     parser.add_argument("--version", action="version", version=f"piratenav {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    for group in (demo, network, sim, rl, tune):
+    for group in (demo, network, sim, rl, tune, traverse):
         group.add_parsers(sub, _Parser)
     return parser
 

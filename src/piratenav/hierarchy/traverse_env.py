@@ -1,0 +1,322 @@
+"""``piratenav/Traverse-v0``: the learned top level's environment (§4.4, §5.3.4).
+
+The sub-policies are frozen inside (the shipped learned options where a policy ships — today
+the clamp drive — the scripted moves otherwise). One step of this environment is one *option*
+the top level picks, run until its termination condition:
+
+====== =============== ===================================================================
+action option          subgoal (second action component) and initiation
+====== =============== ===================================================================
+0      ``clamp_drive`` none; drive the current straight run to its stop point before the next
+                       bend (or to the target's far end)
+1      ``rotate``      roll θ = −π + k·π/4 (k = 0..7, §4.2); needs a bend ahead
+2      ``enter_turn``  k = 0..5: the Table 4.1 direction, 6: ``left``, 7: ``right`` (§4.3.3);
+                       needs the front tip at the stop point before the bend
+3      ``back_turn``   none; drive on until the rear tip is clear of the bend just entered
+4      ``back_up``     none; reverse, clamped, :data:`BACK_UP` (the back-up/retry primitive)
+====== =============== ===================================================================
+
+An option whose initiation condition does not hold does not run (a small penalty). The
+observation is what a robot that carries a map of the network knows (§4.4): the 64×64 depth
+image, its joint angles and roll, and the route ahead in its own frame — the next
+:attr:`TraverseConfig.waypoints` waypoints (the bends' crossing points, then the target's far
+end: position and distance along the route), the outgoing direction of the next bend, the
+kind of the next element, whether a bend is entered but not cleared, and how the last option
+ended.
+
+Reward (§4.4): ``reward_waypoint`` for each bend the robot clears, ``reward_target`` at the
+target, ``time_penalty`` per simulated second, ``idle_penalty`` for an option that could not
+start; ``penalty`` and the episode's end for leaving the route (a turn subgoal that selects
+another outlet, a wrong branch, a fall) or getting stuck (``max_failures`` options in a row
+that failed). Scenario (§5.3.4): ``segments`` = 5, half the bends tees, every tee transversal,
+a fresh network from every reset's seed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields, replace
+from typing import Any, Literal
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from piratenav.errors import InputError
+
+#: The Gymnasium id and the agent name a trained top-level policy would ship under.
+ENV_ID = "piratenav/Traverse-v0"
+TOP_AGENT = "traverse"
+#: The options the action picks, in action order.
+OPTION_NAMES = ("clamp_drive", "rotate", "enter_turn", "back_turn", "back_up")
+#: Subgoal slots of the action's second component.
+N_SUBGOALS = 8
+#: How far ``back_up`` reverses (m).
+BACK_UP = 0.08
+_KINDS = ("straight", "corner", "tee", "target")
+
+
+def require_top_policy() -> Any:
+    """The shipped top-level policy's path; an :class:`InputError` on ``--top`` when none
+    ships (the top level of Traverse-v0 is not trained yet)."""
+    from piratenav import policies
+
+    path = policies.policy_dir(TOP_AGENT) / "model.zip"
+    if not path.is_file():
+        raise InputError("--top", f"learned: no trained top-level policy ships (agent "
+                                  f"{TOP_AGENT}, {ENV_ID}); use --top rules")
+    return path
+
+
+def subgoal_value(option: str, k: int) -> float | int | str | None:
+    """The subgoal of action slot ``k`` for ``option`` (see the module table)."""
+    if option == "rotate":
+        return -math.pi + k * math.pi / 4.0
+    if option == "enter_turn":
+        return k if k < 6 else ("left" if k == 6 else "right")
+    return None
+
+
+@dataclass(frozen=True)
+class TraverseConfig:
+    """The scenario and the reward of :class:`TraverseEnv` (defaults: §5.3.4)."""
+
+    segments: int = 5
+    p_tee: float = 0.5
+    p_transversal: float = 1.0
+    #: Straights per segment (first, fewest, most); None: the generator's defaults.
+    first_length: int | None = None
+    min_length: int | None = None
+    max_length: int | None = None
+    #: ``learned``: the shipped sub-policies where they exist; ``scripted``: none.
+    options: Literal["learned", "scripted"] = "learned"
+    #: Waypoints ahead in the observation.
+    waypoints: int = 3
+    reward_waypoint: float = 1.0
+    reward_target: float = 10.0
+    penalty: float = -5.0
+    time_penalty: float = 0.01
+    idle_penalty: float = 0.1
+    max_failures: int = 3
+    #: Options per episode before truncation; simulated seconds (None: 60 + 60 per bend).
+    max_options: int = 60
+    max_sim_time: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.options not in ("learned", "scripted"):
+            raise InputError("options", f"must be learned or scripted, got {self.options!r}")
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name in ("segments", "waypoints", "max_failures", "max_options") and (
+                    isinstance(v, bool) or not isinstance(v, int) or v < 1):
+                raise InputError(f.name, f"must be a positive integer, got {v!r}")
+
+
+class TraverseEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
+    """The top level's environment (see the module doc)."""
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, config: TraverseConfig | None = None, **overrides: Any) -> None:
+        self.config = replace(config or TraverseConfig(), **overrides)
+        from piratenav.hierarchy.options import build_registry
+
+        self.registry = build_registry(learned=self.config.options == "learned")
+        self.action_space = spaces.MultiDiscrete([len(OPTION_NAMES), N_SUBGOALS])
+        n_state = 6 + 2 + 1 + 4 * self.config.waypoints + 3 + len(_KINDS) + 2
+        self.observation_space = spaces.Dict({
+            "image": spaces.Box(0, 255, (64, 64, 3), dtype=np.uint8),
+            "state": spaces.Box(-np.inf, np.inf, (n_state,), dtype=np.float32)})
+        self.top: Any = None
+        self._last_ok = 1.0
+
+    # ---- episode -------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        super().reset(seed=seed)
+        from piratenav.apps.network import make_network
+        from piratenav.control import RunStopped, start_run
+        from piratenav.hierarchy.options import OptionContext
+        from piratenav.hierarchy.traverse import TopLevel
+        from piratenav.pipes.route import plan_scripted_route
+
+        c = self.config
+        net_seed = int(self.np_random.integers(2**31))
+        net = make_network(net_seed, {"segments": c.segments, "p_tee": c.p_tee,
+                                      "p_transversal": c.p_transversal,
+                                      "first_length": c.first_length,
+                                      "min_length": c.min_length, "max_length": c.max_length})
+        order, _, _ = plan_scripted_route(net)
+        ctl, _, rng = start_run(net, order, net_seed, None, None, None, c.max_sim_time, None, 4)
+        noise = np.random.default_rng(int(rng.integers(2**63)))
+        self.top = TopLevel(OptionContext(ctl, noise), self.registry, retries=0)
+        self.sensors = self.top.ctx.get_sensors()
+        cfg = ctl.cfg
+        self._bends = ctl.route.bends
+        self._stops = [b.s_entry - cfg.roll_clearance for b in self._bends] + [
+            ctl.route.line.length - cfg.end_margin]
+        self._cleared = 0  # bends the rear tip is past
+        self._entered = -1  # the last bend the front entered by enter_turn
+        self._failures = 0
+        self._options = 0
+        self._last_ok = 1.0
+        try:
+            ctl.begin()
+        except RunStopped as stop:  # pragma: no cover - a fresh network settles
+            raise RuntimeError(f"the robot did not settle: {stop.reason}") from None
+        return self._obs(), {"network_seed": net_seed, "route": order}
+
+    def step(self, action: np.ndarray) -> tuple[dict[str, np.ndarray], float, bool, bool,
+                                                 dict[str, Any]]:
+        from piratenav.control import RunStopped
+
+        assert self.top is not None, "call reset() first"
+        c, ctl = self.config, self.top.ctl
+        a = np.asarray(action).reshape(-1)
+        option, k = OPTION_NAMES[int(a[0])], int(a[1])
+        t0 = ctl.time
+        info: dict[str, Any] = {"option": option, "subgoal": subgoal_value(option, k)}
+        reward, terminated = 0.0, False
+        self._options += 1
+        try:
+            ran = self._run(option, k, info)
+        except RunStopped as stop:
+            info["reason"] = stop.reason
+            reward += c.penalty
+            terminated = True
+            ran = True
+        reward -= c.time_penalty * (ctl.time - t0)
+        if not ran:
+            reward -= c.idle_penalty
+        cleared = sum(1 for b in self._bends if ctl.rear_s > b.s_exit)
+        reward += c.reward_waypoint * max(0, cleared - self._cleared)
+        self._cleared = max(self._cleared, cleared)
+        if not terminated:
+            if ctl.tip_s >= ctl.route.line.length - ctl.cfg.tolerance:
+                reward += c.reward_target
+                info["reason"] = "reached target"
+                terminated = True
+            elif info.get("reason") == "left the route":
+                reward += c.penalty
+                terminated = True
+            elif self._failures >= c.max_failures:
+                reward += c.penalty
+                info["reason"] = "stuck"
+                terminated = True
+        info["success"] = info.get("reason") == "reached target"
+        truncated = not terminated and self._options >= c.max_options
+        return self._obs(), float(reward), terminated, truncated, info
+
+    # ---- the options -----------------------------------------------------------------------
+    def _next_bend(self) -> int:
+        """Index of the next bend the front tip is not past and no turn entered (len(bends):
+        none left)."""
+        tip = self.top.ctl.tip_s
+        return next((i for i, b in enumerate(self._bends) if tip < b.s_exit
+                     and i > self._entered), len(self._bends))
+
+    def _run(self, option: str, k: int, info: dict[str, Any]) -> bool:
+        """Run ``option`` with subgoal slot ``k``; False when its initiation condition does
+        not hold (nothing ran)."""
+        from piratenav.hierarchy.options import Situation
+        from piratenav.pipes.goals import resolve_goal
+
+        top, ctl = self.top, self.top.ctl
+        i = self._next_bend()
+        bend = self._bends[i] if i < len(self._bends) else None
+        s_from = self._bends[i - 1].s_exit if i > 0 else ctl.monitor.start_tip_s
+        stop = self._stops[i]
+        if option == "clamp_drive":
+            if stop - ctl.tip_s <= 0.005 or self._turning():
+                return False
+            from piratenav.control import RunStopped
+
+            try:
+                top.drive(Situation("drive", stop, s_from, final=bend is None))
+                ok = True
+            except RunStopped as stop_:
+                if not stop_.reason.startswith("clamp_drive("):
+                    raise
+                ok = False  # failed, no retries inside: the policy may back up
+        elif option == "rotate":
+            if bend is None or self._turning():
+                return False
+            ok = top.invoke(top.registry["rotate"], Situation(
+                "rotate", stop, s_from, bend, subgoal_value(option, k))).ok
+        elif option == "enter_turn":
+            if bend is None or ctl.tip_s < stop - 0.02 or self._turning():
+                return False
+            try:
+                port = resolve_goal(ctl.world.network, bend.element, subgoal_value(option, k))[1]
+            except InputError:
+                port = -1
+            if port != bend.exit:
+                info["reason"] = "left the route"
+                return True
+            turn = top.registry["turn"]
+            ok = self._timed(lambda: turn.enter(top.ctx, Situation(  # type: ignore[attr-defined]
+                "turn", self._stops[i + 1], s_from, bend, subgoal_value(option, k))),
+                "enter_turn(scripted)")
+            self._entered = i
+        elif option == "back_turn":
+            if not self._turning():
+                return False
+            b = self._bends[self._entered]
+            turn = top.registry["turn"]
+            ok = self._timed(lambda: turn.back(top.ctx, Situation(  # type: ignore[attr-defined]
+                "turn", self._stops[self._entered + 1], b.s_exit, b)), "back_turn(scripted)")
+        else:
+            goal = max(ctl.tip_s - BACK_UP, s_from)
+            ok = top.invoke(top.back_up, Situation("back_up", goal)).ok
+            top.recoveries += 1
+        self._failures = 0 if ok else self._failures + 1
+        self._last_ok = 1.0 if ok else 0.0
+        return True
+
+    def _timed(self, move: Any, label: str) -> bool:
+        """Run a scripted half-turn; False when it jammed (the episode goes on)."""
+        from piratenav.control import RunStopped
+
+        try:
+            move()
+        except RunStopped as stop:
+            if stop.reason != "jammed":
+                raise
+            self.top.ctl.wheels = np.zeros(6)
+            self.top.ctl.watch(None)
+            return False
+        return True
+
+    def _turning(self) -> bool:
+        """A bend is entered and the rear tip is not yet clear of it."""
+        return self._entered >= 0 and self.top.ctl.rear_s <= self._bends[self._entered].s_exit
+
+    # ---- observation ------------------------------------------------------------------------
+    def _obs(self) -> dict[str, np.ndarray]:
+        ctl = self.top.ctl
+        reading = self.sensors.read()
+        world = ctl.world
+        pos, fwd, up = world.camera_pose()
+        side = np.cross(fwd, up)
+        frame = np.stack([fwd, up, side])
+        i = self._next_bend()
+        line = ctl.route.line
+        ahead: list[float] = []
+        points = [b.centre for b in self._bends[i:]] + [line.points[-1]]
+        along = [b.s_entry for b in self._bends[i:]] + [line.length]
+        for j in range(self.config.waypoints):
+            p, s = (points[j], along[j]) if j < len(points) else (points[-1], along[-1])
+            ahead += [*(frame @ (np.asarray(p) - pos)), s - ctl.tip_s]
+        bend = self._bends[i] if i < len(self._bends) else None
+        out_dir = frame @ bend.t_out if bend is not None else np.zeros(3)
+        kind = np.zeros(len(_KINDS))
+        kind[_KINDS.index(bend.kind) if bend is not None else _KINDS.index("target")] = 1.0
+        roll = reading.front.roll
+        state = np.concatenate([reading.joint_angles, [math.sin(roll), math.cos(roll)],
+                                [ctl.tip_s / max(line.length, 1e-6)], ahead, out_dir, kind,
+                                [float(self._turning()), self._last_ok]]).astype(np.float32)
+        image = reading.image if reading.image is not None else np.zeros((64, 64, 3), np.uint8)
+        return {"image": np.ascontiguousarray(image, dtype=np.uint8), "state": state}
+
+    def close(self) -> None:
+        self.top = None

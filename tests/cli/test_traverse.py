@@ -1,0 +1,71 @@
+"""``piratenav traverse NETWORK.json``: the JSON line, the option sources, the refusals."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from piratenav.cli import main
+from piratenav.pipes.config import NetworkConfig
+from piratenav.pipes.presets import preset
+from tests.cli.helpers import assert_one_line_error, run
+
+_KEYS = {"success", "reason", "sim_time", "distance", "elements_visited", "fallbacks",
+         "learned_share", "recoveries", "options"}
+
+
+@pytest.fixture(scope="module")
+def corner_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("traverse") / "corner.json"
+    preset("corner", lead_out=2).save(path)
+    return path
+
+
+def test_scripted_options_drive_a_network_file_to_its_target(
+        corner_file: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["traverse", str(corner_file), "--options", "scripted", "--seed", "1",
+                 "--json"]) == 0
+    out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert _KEYS <= set(out)
+    assert out["success"] is True and out["reason"] == "reached target"
+    assert out["learned_share"] == 0.0 and out["fallbacks"] == 0 and out["recoveries"] == 0
+    assert out["options"]["turn(scripted)"]["count"] == 1
+    assert out["options"]["clamp_drive(scripted)"]["count"] >= 1
+    # every metre is some option's
+    assert sum(o["distance"] for o in out["options"].values()) == pytest.approx(
+        out["distance"], abs=0.02)
+    assert out["elements_visited"][-1] == out["target"]
+    assert out["option_choice"]["clamp_drive"] == "clamp_drive(scripted)"
+
+
+def test_the_learned_clamp_drive_drives_a_straight_without_fallback(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "straight.json"
+    preset("straight").save(path)
+    assert main(["traverse", str(path), "--no-fallback", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert out["success"] is True and out["fallback"] is False
+    assert out["learned_share"] > 0.8 and out["fallbacks"] == 0
+    assert out["options"]["clamp_drive(learned)"]["count"] == 1
+
+
+def test_a_learned_top_level_that_does_not_ship_is_one_line(corner_file: Path) -> None:
+    line = assert_one_line_error(run("traverse", str(corner_file), "--top", "learned"), "--top")
+    assert "no trained top-level policy" in line
+
+
+def test_a_pipe_outside_the_clamping_range_is_refused_before_the_run(tmp_path: Path) -> None:
+    path = tmp_path / "wide.json"
+    # nominal 0.12 m: its wide pipe (0.144 m) is wider than the V's can clamp
+    preset("tee-horizontal", wide=True, config=NetworkConfig(nominal_diameter=0.12)).save(path)
+    line = assert_one_line_error(run("traverse", str(path)), "diameter")
+    assert "outside the robot's clamping range [0.0766, 0.1257] m" in line
+    assert "0.144 m" in line
+
+
+def test_a_target_that_is_no_straight_is_one_line(corner_file: Path) -> None:
+    assert_one_line_error(run("traverse", str(corner_file), "--to", "99"), "--to")
+    assert_one_line_error(run("traverse", str(corner_file), "--max-sim-time", "0"),
+                          "--max-sim-time")
