@@ -24,7 +24,7 @@ end: position and distance along the route), the outgoing direction of the next 
 kind of the next element, whether a bend is entered but not cleared, and how the last option
 ended.
 
-Reward (§4.4): ``reward_waypoint`` for each bend the robot clears, ``reward_target`` at the
+Reward (§4.4): ``reward_waypoint`` for each bend the front tip passes (a waypoint reached), ``reward_target`` at the
 target, ``time_penalty`` per simulated second, ``idle_penalty`` for an option that could not
 start; ``penalty`` and the episode's end for leaving the route (a turn subgoal that selects
 another outlet, a wrong branch, a fall) or getting stuck (``max_failures`` options in a row
@@ -54,6 +54,8 @@ N_SUBGOALS = 8
 #: How far ``back_up`` reverses (m).
 BACK_UP = 0.08
 _KINDS = ("straight", "corner", "tee", "target")
+#: Bound of every state entry (metres ahead on a route, radians, flags; clipped to it).
+STATE_BOUND = 100.0
 
 
 def require_top_policy() -> Any:
@@ -126,7 +128,7 @@ class TraverseEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         n_state = 6 + 2 + 1 + 4 * self.config.waypoints + 3 + len(_KINDS) + 2
         self.observation_space = spaces.Dict({
             "image": spaces.Box(0, 255, (64, 64, 3), dtype=np.uint8),
-            "state": spaces.Box(-np.inf, np.inf, (n_state,), dtype=np.float32)})
+            "state": spaces.Box(-STATE_BOUND, STATE_BOUND, (n_state,), dtype=np.float32)})
         self.top: Any = None
         self._last_ok = 1.0
 
@@ -155,7 +157,7 @@ class TraverseEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._bends = ctl.route.bends
         self._stops = [b.s_entry - cfg.roll_clearance for b in self._bends] + [
             ctl.route.line.length - cfg.end_margin]
-        self._cleared = 0  # bends the rear tip is past
+        self._cleared = 0  # bends the front tip is past
         self._entered = -1  # the last bend the front entered by enter_turn
         self._failures = 0
         self._options = 0
@@ -188,7 +190,7 @@ class TraverseEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         reward -= c.time_penalty * (ctl.time - t0)
         if not ran:
             reward -= c.idle_penalty
-        cleared = sum(1 for b in self._bends if ctl.rear_s > b.s_exit)
+        cleared = sum(1 for b in self._bends if ctl.tip_s > b.s_exit)
         reward += c.reward_waypoint * max(0, cleared - self._cleared)
         self._cleared = max(self._cleared, cleared)
         if not terminated:
@@ -288,8 +290,11 @@ class TraverseEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         return True
 
     def _turning(self) -> bool:
-        """A bend is entered and the rear tip is not yet clear of it."""
-        return self._entered >= 0 and self.top.ctl.rear_s <= self._bends[self._entered].s_exit
+        """A bend is entered, the rear tip is not yet clear of it, and the front has room
+        before the next stop point (a short run: the turn ends there)."""
+        k, ctl = self._entered, self.top.ctl
+        return (k >= 0 and ctl.rear_s <= self._bends[k].s_exit
+                and ctl.tip_s < self._stops[k + 1] - 0.005)
 
     # ---- observation ------------------------------------------------------------------------
     def _obs(self) -> dict[str, np.ndarray]:
@@ -314,7 +319,8 @@ class TraverseEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         roll = reading.front.roll
         state = np.concatenate([reading.joint_angles, [math.sin(roll), math.cos(roll)],
                                 [ctl.tip_s / max(line.length, 1e-6)], ahead, out_dir, kind,
-                                [float(self._turning()), self._last_ok]]).astype(np.float32)
+                                [float(self._turning()), self._last_ok]])
+        state = np.clip(state, -STATE_BOUND, STATE_BOUND).astype(np.float32)
         image = reading.image if reading.image is not None else np.zeros((64, 64, 3), np.uint8)
         return {"image": np.ascontiguousarray(image, dtype=np.uint8), "state": state}
 

@@ -1,0 +1,165 @@
+"""Route traversal table (§4.4, §5.3.4): the rules top level over fresh 5-segment networks,
+options scripted or learned, fallback on or off.
+
+Networks: ``generate`` with 5 segments, half the bends tees, every tee transversal (§5.3.4),
+network seeds ``--first-seed`` + i (fresh: no training run used them); the run's seed (start
+roll, option noise) is the network's. For each network every configuration runs on it before
+the next network, so a table cut short still compares the configurations on the same
+networks. Results go to ``results/traverse.json`` after every network (resumable: networks
+already there are skipped) and ``results/traverse.md`` is rewritten from the JSON.
+
+    MUJOCO_GL=egl .venv/bin/python benchmarks/traverse_table.py --networks 50
+    .venv/bin/python benchmarks/traverse_table.py --markdown-only
+
+Scripted options with the fallback on or off are one configuration (there is no learned option
+to fall back from), run once.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+from piratenav.io import atomic_write_text
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from scripted_table import machine  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+#: configuration -> (options, fallback)
+CONFIGS: dict[str, tuple[str, bool]] = {
+    "rules/scripted": ("scripted", True),
+    "rules/learned/fallback": ("learned", True),
+    "rules/learned/no-fallback": ("learned", False),
+}
+SCENARIO = {"segments": 5, "p_tee": 0.5, "p_transversal": 1.0}
+
+
+def failure_site(result: Any, network: Any) -> str | None:
+    """Where a failed run ended: the option that failed and the kind of element it was in."""
+    if result.success:
+        return None
+    failed = [r for r in result.log if not r.ok] or result.log[-1:]
+    if not failed:
+        return f"start: {result.reason}"
+    r = failed[-1]
+    return f"{r.option} in a {network.elements[r.element].kind}"
+
+
+def run_network(seed: int, registries: dict[str, Any]) -> dict[str, Any]:
+    """Every configuration on the network of ``seed``."""
+    from piratenav.apps.network import make_network
+    from piratenav.hierarchy import run_hierarchy
+
+    net = make_network(seed, SCENARIO)
+    out: dict[str, Any] = {"seed": seed, "elements": len(net.elements),
+                           "tees": sum(e.kind == "tee" for e in net.elements)}
+    for name, (options, fallback) in CONFIGS.items():
+        r = run_hierarchy(net, seed=seed, registry=registries[options], fallback=fallback)
+        out[name] = {"success": r.success, "reason": r.reason, "sim_time": round(r.sim_time, 2),
+                     "distance": round(r.distance, 3), "recoveries": r.recoveries,
+                     "fallbacks": r.fallbacks, "substitutes": r.substitutes,
+                     "learned_share": round(r.learned_share, 3),
+                     "wall_time": round(r.wall_time, 1), "failed_at": failure_site(r, net),
+                     "options": r.options()}
+        print(f"  network {seed} {name}: {r.reason} in {r.sim_time:.1f} s sim, "
+              f"{r.distance:.2f} m ({r.wall_time:.1f} s wall)", flush=True)
+    return out
+
+
+def summarise(runs: list[dict[str, Any]], name: str) -> dict[str, Any]:
+    rs = [n[name] for n in runs if name in n]
+    ok = [r for r in rs if r["success"]]
+    dist = sum(r["distance"] for r in ok)
+    return {
+        "runs": len(rs), "successes": len(ok), "rate": round(len(ok) / len(rs), 3) if rs else 0,
+        "mean_sim_time_success": round(sum(r["sim_time"] for r in ok) / len(ok), 1) if ok
+        else None,
+        "sim_time_per_metre": round(sum(r["sim_time"] for r in ok) / dist, 1) if dist else None,
+        "recoveries": sum(r["recoveries"] for r in rs),
+        "fallbacks": sum(r["fallbacks"] for r in rs),
+        "learned_share": round(sum(r["learned_share"] for r in rs) / len(rs), 3) if rs else 0,
+        "reasons": dict(Counter(r["reason"] for r in rs)),
+        "failed_at": dict(Counter(r["failed_at"] for r in rs if r["failed_at"])),
+    }
+
+
+def write_markdown(data: dict[str, Any], path: Path) -> None:
+    runs = data["networks"]
+    both = [n for n in runs if all(c in n for c in CONFIGS)]
+    lines = [
+        "# Route traversal: the rules top level, scripted or learned options, fallback on/off",
+        "",
+        "`piratenav.hierarchy.run_hierarchy` from the start port to the far end of the planned",
+        "route's target (§5.2) on fresh 5-segment networks (§5.3.4: half the bends tees, every",
+        "tee transversal). Learned options: the shipped clamp-drive policy (no learned rotate or",
+        "turn ships yet: those run scripted, counted as substitutes). `no-fallback`: a failed",
+        "learned drive is not taken over by the scripted drive; the top level backs up and",
+        "retries it (at most twice) and otherwise ends the run. Recoveries: back-up/retry",
+        "primitives run. Sim time per metre: over the successful runs.",
+        "",
+        f"Reproduce: `{data['command']}`  ",
+        f"Machine: {data['machine']}; wall time of the runs {data['wall_time_total']} s.  ",
+        f"Networks: {len(both)} (seeds {data['first_seed']}…).",
+        "",
+        "| top | options | fallback | success | mean sim time (s) | sim time per m (s/m) "
+        "| recoveries | fallbacks | learned share | failures |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, (options, fallback) in CONFIGS.items():
+        s = summarise(both, name)
+        where = ", ".join(f"{k} ×{v}" for k, v in sorted(s["failed_at"].items())) or "—"
+        fb = "on/off (same)" if options == "scripted" else ("on" if fallback else "off")
+        lines.append(
+            f"| rules | {options} | {fb} | {s['successes']}/{s['runs']} ({s['rate']:.0%}) | "
+            f"{s['mean_sim_time_success']} | {s['sim_time_per_metre']} | {s['recoveries']} | "
+            f"{s['fallbacks']} | {s['learned_share']:.0%} | {where} |")
+    lines += ["", "Not in the table: the learned top level (`--top learned`): no trained "
+              "top-level policy ships yet (`piratenav/Traverse-v0` is its environment)."]
+    atomic_write_text(path, "\n".join(lines) + "\n")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--networks", type=int, default=50)
+    ap.add_argument("--first-seed", type=int, default=20_000)
+    ap.add_argument("--out", type=Path, default=ROOT / "results" / "traverse.json")
+    ap.add_argument("--markdown-only", action="store_true")
+    args = ap.parse_args(argv)
+    data: dict[str, Any] = {"networks": []}
+    if args.out.exists():
+        data = json.loads(args.out.read_text())
+    if args.markdown_only:
+        write_markdown(data, args.out.with_suffix(".md"))
+        return 0
+    from piratenav.hierarchy import build_registry
+
+    registries = {"scripted": build_registry(learned=False), "learned": build_registry()}
+    done = {n["seed"] for n in data["networks"]}
+    for i in range(args.networks):
+        seed = args.first_seed + i
+        if seed in done:
+            continue
+        t0 = time.perf_counter()
+        data["networks"].append(run_network(seed, registries))
+        print(f"network {seed}: {time.perf_counter() - t0:.0f} s", flush=True)
+        data.update({
+            "command": "MUJOCO_GL=egl .venv/bin/python benchmarks/traverse_table.py "
+                       f"--networks {args.networks} --first-seed {args.first_seed}",
+            "first_seed": args.first_seed, "machine": machine(), "scenario": SCENARIO,
+            "wall_time_total": round(sum(r[c]["wall_time"] for r in data["networks"]
+                                         for c in CONFIGS if c in r), 1),
+            "summary": {c: summarise(data["networks"], c) for c in CONFIGS},
+        })
+        atomic_write_text(args.out, json.dumps(data, indent=1) + "\n")
+        write_markdown(data, args.out.with_suffix(".md"))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,124 @@
+"""``piratenav/Traverse-v0``: the learned top level's environment — spaces, determinism, the
+options and their initiation conditions, the rewards of §4.4, and a PPO smoke test."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import piratenav  # noqa: F401  (registers the ids)
+from piratenav.errors import InputError
+from piratenav.hierarchy.traverse import subgoal_of
+from piratenav.hierarchy.traverse_env import (
+    OPTION_NAMES,
+    TraverseConfig,
+    TraverseEnv,
+    require_top_policy,
+    subgoal_value,
+)
+
+#: Two short segments: two bends, a few options to the target.
+SMALL = dict(segments=2, first_length=4, min_length=2, max_length=2, options="scripted")
+
+
+def _subgoal_slot(env: TraverseEnv) -> int:
+    """The action slot of the route's subgoal at the next bend."""
+    bend = env._bends[env._next_bend()]
+    goal = subgoal_of(env.top.ctl.world.network, bend)
+    return goal if isinstance(goal, int) else (6 if goal == "left" else 7)
+
+
+def _roll_slot(env: TraverseEnv) -> int:
+    roll = env.top.ctl.required_roll(env._bends[env._next_bend()])
+    return int(round((roll + np.pi) / (np.pi / 4))) % 8
+
+
+def test_the_env_passes_gymnasiums_checker() -> None:
+    from gymnasium.utils.env_checker import check_env
+
+    env = gym.make("piratenav/Traverse-v0", **SMALL)
+    check_env(env.unwrapped, skip_render_check=True)
+    assert env.action_space == gym.spaces.MultiDiscrete([len(OPTION_NAMES), 8])
+
+
+def test_the_same_seed_gives_the_same_network_and_observation() -> None:
+    a, b = TraverseEnv(**SMALL), TraverseEnv(**SMALL)
+    oa, ia = a.reset(seed=7)
+    ob, ib = b.reset(seed=7)
+    assert ia == ib and np.array_equal(oa["state"], ob["state"])
+    assert np.array_equal(oa["image"], ob["image"])
+    _, ic = b.reset(seed=8)
+    assert ic["network_seed"] != ia["network_seed"]
+
+
+def test_driving_rolling_and_turning_by_the_route_reaches_the_target_with_rewards() -> None:
+    env = TraverseEnv(**SMALL)
+    env.reset(seed=3)
+    total, rewards, info = 0.0, [], {}
+    for _ in range(30):
+        if env._turning():
+            action = [3, 0]
+        elif env._next_bend() < len(env._bends) and env.top.ctl.tip_s >= \
+                env._stops[env._next_bend()] - 0.02:
+            bend = env._bends[env._next_bend()]
+            if not env.top.ctl.roll_ok(env.top.ctl.required_roll(bend)):
+                action = [1, _roll_slot(env)]
+            else:
+                action = [2, _subgoal_slot(env)]
+        else:
+            action = [0, 0]
+        _, r, term, trunc, info = env.step(np.array(action))
+        rewards.append(r)
+        total += r
+        if term or trunc:
+            break
+    assert info["success"] and info["reason"] == "reached target"
+    assert rewards[-1] > 5.0  # the target's reward
+    assert env._cleared == len(env._bends)
+    assert total > 10.0
+
+
+def test_a_turn_subgoal_off_the_route_ends_the_episode_with_the_penalty() -> None:
+    env = TraverseEnv(**{**SMALL, "p_tee": 1.0})  # a tee first: a subgoal picks its outlet
+    env.reset(seed=3)
+    env.step(np.array([0, 0]))  # to the stop point before the first bend
+    assert env._bends[0].kind == "tee"
+    right = _subgoal_slot(env)
+    wrong = 6 if right == 7 else 7 if right == 6 else 6
+    _, r, term, _, info = env.step(np.array([2, wrong]))
+    assert term and info["reason"] == "left the route" and r <= env.config.penalty
+
+
+def test_an_option_that_cannot_start_costs_a_little_and_runs_nothing() -> None:
+    env = TraverseEnv(**SMALL)
+    env.reset(seed=3)
+    t0 = env.top.ctl.time
+    _, r, term, _, _ = env.step(np.array([3, 0]))  # back turn: no bend entered
+    assert not term and env.top.ctl.time == t0 and r == pytest.approx(-env.config.idle_penalty)
+    _, r, _, _, info = env.step(np.array([4, 0]))  # back up: the recovery primitive runs
+    assert info["option"] == "back_up" and env.top.recoveries == 1
+
+
+def test_subgoal_slots_and_config_checks() -> None:
+    assert subgoal_value("rotate", 4) == 0.0 and subgoal_value("rotate", 6) == pytest.approx(
+        np.pi / 2)
+    assert subgoal_value("enter_turn", 6) == "left" and subgoal_value("enter_turn", 2) == 2
+    assert subgoal_value("clamp_drive", 3) is None
+    with pytest.raises(InputError, match="options"):
+        TraverseConfig(options="magic")  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="segments"):
+        TraverseConfig(segments=0)
+    with pytest.raises(InputError, match="--top"):
+        require_top_policy()  # no trained top level ships yet
+
+
+def test_ppo_trains_on_it_for_a_few_steps() -> None:
+    from stable_baselines3 import PPO
+
+    env = TraverseEnv(**SMALL, max_options=6)
+    model = PPO("MultiInputPolicy", env, n_steps=8, batch_size=4, n_epochs=1, seed=0,
+                device="cpu")
+    model.learn(total_timesteps=8)
+    action, _ = model.predict(env.reset(seed=1)[0], deterministic=True)
+    assert env.action_space.contains(action)
