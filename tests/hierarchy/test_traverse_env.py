@@ -116,9 +116,10 @@ def test_subgoal_slots_and_config_checks() -> None:
 def test_ppo_trains_on_it_for_a_few_steps() -> None:
     from stable_baselines3 import PPO
 
-    env = TraverseEnv(**SMALL, max_options=6)
-    model = PPO("MultiInputPolicy", env, n_steps=8, batch_size=4, n_epochs=1, seed=0,
+    env = TraverseEnv(**SMALL, max_options=3)
+    model = PPO("MultiInputPolicy", env, n_steps=4, batch_size=4, n_epochs=1, seed=0,
                 device="cpu")
-    model.learn(total_timesteps=8)
+    model.learn(total_timesteps=4)
+    assert model.num_timesteps == 4
     action, _ = model.predict(env.reset(seed=1)[0], deterministic=True)
     assert env.action_space.contains(action)
