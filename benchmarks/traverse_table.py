@@ -10,6 +10,12 @@ already there are skipped) and ``results/traverse.md`` is rewritten from the JSO
 
     MUJOCO_GL=egl .venv/bin/python benchmarks/traverse_table.py --networks 50
     .venv/bin/python benchmarks/traverse_table.py --markdown-only
+    MUJOCO_GL=egl .venv/bin/python benchmarks/traverse_table.py --clamp-sweep
+
+``--clamp-sweep`` measures the lower end of the robot's clamping range
+(:mod:`piratenav.robot.clamping`): the scripted moves through a vertical straight and a
+transversal tee (presets, seed 0) at nominal diameters 0.06–0.125 m, run without the range
+check (which would refuse the narrow ones).
 
 Scripted options with the fallback on or off are one configuration (there is no learned option
 to fall back from), run once.
@@ -89,8 +95,36 @@ def summarise(runs: list[dict[str, Any]], name: str) -> dict[str, Any]:
     }
 
 
+SWEEP = (0.06, 0.07, 0.08, 0.09, 0.1, 0.11, 0.12, 0.125)
+
+
+def clamp_sweep() -> list[dict[str, Any]]:
+    """The scripted run through ``vertical-up`` and ``tee-horizontal`` at each diameter of
+    :data:`SWEEP` (the controller on the world directly: no range check)."""
+    from piratenav.control import ScriptedController
+    from piratenav.pipes.config import NetworkConfig
+    from piratenav.pipes.presets import preset
+    from piratenav.pipes.route import plan_scripted_route, route_line
+    from piratenav.robot.model import RobotConfig, fit_half_angle
+    from piratenav.sim.world import build_world
+
+    rows = []
+    for name in ("vertical-up", "tee-horizontal"):
+        for d in SWEEP:
+            net = preset(name, config=NetworkConfig(nominal_diameter=d))
+            order, _, _ = plan_scripted_route(net)
+            ctl = ScriptedController(build_world(net, roll=0.0), route_line(net, order),
+                                     max_sim_time=120.0)
+            reason = ctl.follow()
+            apex = 2.0 * fit_half_angle(RobotConfig(), d)
+            rows.append({"preset": name, "diameter": d, "apex_bend": round(apex, 3),
+                         "reason": reason, "sim_time": round(ctl.time, 1)})
+            print(f"  {name} {d} m (apex {apex:.2f} rad): {reason}", flush=True)
+    return rows
+
+
 def write_markdown(data: dict[str, Any], path: Path) -> None:
-    runs = data["networks"]
+    runs = data.get("networks", [])
     both = [n for n in runs if all(c in n for c in CONFIGS)]
     lines = [
         "# Route traversal: the rules top level, scripted or learned options, fallback on/off",
@@ -103,9 +137,10 @@ def write_markdown(data: dict[str, Any], path: Path) -> None:
         "retries it (at most twice) and otherwise ends the run. Recoveries: back-up/retry",
         "primitives run. Sim time per metre: over the successful runs.",
         "",
-        f"Reproduce: `{data['command']}`  ",
-        f"Machine: {data['machine']}; wall time of the runs {data['wall_time_total']} s.  ",
-        f"Networks: {len(both)} (seeds {data['first_seed']}…).",
+        f"Reproduce: `{data.get('command', '')}`  ",
+        f"Machine: {data.get('machine', '')}; wall time of the runs "
+        f"{data.get('wall_time_total', 0)} s.  ",
+        f"Networks: {len(both)} (seeds {data.get('first_seed', '')}…).",
         "",
         "| top | options | fallback | success | mean sim time (s) | sim time per m (s/m) "
         "| recoveries | fallbacks | learned share | failures |",
@@ -121,6 +156,20 @@ def write_markdown(data: dict[str, Any], path: Path) -> None:
             f"{s['fallbacks']} | {s['learned_share']:.0%} | {where} |")
     lines += ["", "Not in the table: the learned top level (`--top learned`): no trained "
               "top-level policy ships yet (`piratenav/Traverse-v0` is its environment)."]
+    sweep = data.get("clamp_sweep")
+    if sweep:
+        from piratenav.robot.clamping import MIN_APEX_BEND, clamping_range
+
+        lo, hi = clamping_range()
+        lines += ["", "## Clamping range", "",
+                  f"Default robot: [{lo:.4g}, {hi:.4g}] m. Widest: the clamp fit's apex bend "
+                  "reaches the bending joints' range. Narrowest: the fit's apex bend at least "
+                  f"{MIN_APEX_BEND} rad, from this sweep (scripted moves, seed 0's roll 0, "
+                  "`--clamp-sweep`):", "",
+                  "| preset | diameter (m) | apex bend of the fit (rad) | result | sim time (s) |",
+                  "|---|---|---|---|---|"]
+        lines += [f"| {r['preset']} | {r['diameter']} | {r['apex_bend']} | {r['reason']} | "
+                  f"{r['sim_time']} |" for r in sweep]
     atomic_write_text(path, "\n".join(lines) + "\n")
 
 
@@ -130,11 +179,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--first-seed", type=int, default=20_000)
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "traverse.json")
     ap.add_argument("--markdown-only", action="store_true")
+    ap.add_argument("--clamp-sweep", action="store_true",
+                    help="only (re)measure the clamping range sweep into the JSON")
     args = ap.parse_args(argv)
     data: dict[str, Any] = {"networks": []}
     if args.out.exists():
         data = json.loads(args.out.read_text())
-    if args.markdown_only:
+    if args.clamp_sweep:
+        data["clamp_sweep"] = clamp_sweep()
+        atomic_write_text(args.out, json.dumps(data, indent=1) + "\n")
+    if args.markdown_only or args.clamp_sweep:
         write_markdown(data, args.out.with_suffix(".md"))
         return 0
     from piratenav.hierarchy import build_registry

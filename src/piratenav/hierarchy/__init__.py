@@ -5,7 +5,10 @@ sub-policies.
   subgoal), the scripted options, the learned clamp drive, and the registry that picks a
   learned policy where one ships and the scripted move elsewhere;
 * :mod:`piratenav.hierarchy.traverse` — the top-level controller that walks a planned route
-  and :func:`run_hierarchy`, the entry point of ``piratenav demo``.
+  (recovering by back-up/retry) and :func:`run_hierarchy`, the entry point of ``piratenav
+  demo`` and ``piratenav traverse``;
+* :mod:`piratenav.hierarchy.traverse_env` — ``piratenav/Traverse-v0``, the environment a
+  learned top level trains in (imported on ``gym.make``, not here).
 """
 
 from piratenav.hierarchy.options import (

@@ -23,6 +23,11 @@ turn       none written yet (``enter-turn`` +        :class:`ScriptedTurn`: ``st
            ``back-turn``)                            outlet the subgoal resolves to
 ========== ======================================== =============================================
 
+Besides them, :class:`BackUp` is the back-up/retry primitive the top level recovers with
+(scripted only). :class:`ScriptedTurn` runs its two halves, :meth:`ScriptedTurn.enter` (steer
+into the bend) and :meth:`ScriptedTurn.back` (drive until the rear is clear), in one; the
+learned top level's environment invokes them apart, as its enter-turn and back-turn options.
+
 :func:`build_registry` picks, per option, the learned adapter when one is written *and* its
 policies ship (:func:`piratenav.policies.available`), otherwise the scripted move. A learned
 turn or rotate plugs in by giving its :class:`OptionSpec` a ``learned`` factory.

@@ -10,8 +10,9 @@ centres lie ``diameter − 2·wheel_radius`` apart across the pipe and each link
   (:meth:`RobotConfig.max_diameter`); wider pipes leave the wheels off the wall;
 * narrowest: the apex bend of the fit at least :data:`MIN_APEX_BEND`. Below it the V lies so
   flat that the robot clamps and drives in a straight but cannot fold its halves through a
-  tee: a sweep of the scripted run over preset pipes of 0.06–0.125 m (default robot, seed 0)
-  drove every straight and vertical pipe, and jammed in the transversal tee at 0.06 and
+  tee: a sweep of the scripted run over preset pipes of 0.06–0.125 m (default robot, roll 0;
+  ``benchmarks/traverse_table.py --clamp-sweep``) drove every vertical pipe, and jammed in
+  the transversal tee at 0.06 and
   0.07 m (apex bends 0.22 and 0.45 rad) while it passed at 0.08 m (0.68 rad) and above.
 """
 
