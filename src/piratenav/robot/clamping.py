@@ -1,5 +1,5 @@
 """The robot's clamping range: the pipe diameters a PIRATE of a given :class:`RobotConfig` can
-clamp in and turn through (§3.1's V-shaped clamp, §4.2), and the check every route run makes
+clamp in and turn through (the V-shaped clamp of §2.7, §4.2), and the check every route run makes
 of a network against it before it starts.
 
 A V clamps with its apex wheel on one wall and its two end wheels on the other, so the wheel
@@ -12,8 +12,8 @@ centres lie ``diameter − 2·wheel_radius`` apart across the pipe and each link
   flat that the robot clamps and drives in a straight but cannot fold its halves through a
   tee: a sweep of the scripted run over preset pipes of 0.06–0.125 m (default robot, roll 0;
   ``benchmarks/traverse_table.py --clamp-sweep``) drove every vertical pipe, and jammed in
-  the transversal tee at 0.06 and
-  0.07 m (apex bends 0.22 and 0.45 rad) while it passed at 0.08 m (0.68 rad) and above.
+  the transversal tee at 0.06 and 0.07 m (apex bends 0.22 and 0.45 rad) while it passed at
+  0.08 m (0.68 rad) and above.
 """
 
 from __future__ import annotations
