@@ -69,3 +69,14 @@ def test_a_target_that_is_no_straight_is_one_line(corner_file: Path) -> None:
     assert_one_line_error(run("traverse", str(corner_file), "--to", "99"), "--to")
     assert_one_line_error(run("traverse", str(corner_file), "--max-sim-time", "0"),
                           "--max-sim-time")
+
+
+def test_the_demo_and_the_scripted_run_refuse_an_out_of_range_network_too(tmp_path: Path) -> None:
+    wide_start = ["--diameter", "0.12", "--p-wide-start", "1"]
+    line = assert_one_line_error(run("demo", *wide_start, "--no-video", "--segments", "1",
+                                     "--out", str(tmp_path / "demo")), "diameter")
+    assert "clamping range" in line
+    path = tmp_path / "wide.json"
+    preset("straight", wide=True, config=NetworkConfig(nominal_diameter=0.12)).save(path)
+    assert "clamping range" in assert_one_line_error(
+        run("scripted", "--network", str(path)), "diameter")
