@@ -47,14 +47,16 @@ SCENARIO = {"segments": 5, "p_tee": 0.5, "p_transversal": 1.0}
 
 
 def failure_site(result: Any, network: Any) -> str | None:
-    """Where a failed run ended: the option that failed and the kind of element it was in."""
+    """Where a failed run went wrong: the first option that failed (a back-up or hand-over
+    only when nothing else did), the kind of element it was in, and how the run ended."""
     if result.success:
         return None
-    failed = [r for r in result.log if not r.ok] or result.log[-1:]
-    if not failed:
+    failed = [r for r in result.log if not r.ok]
+    first = [r for r in failed if not r.option.startswith(("back_up", "take_over"))]
+    r = (first or failed or result.log[-1:] or [None])[0]
+    if r is None:
         return f"start: {result.reason}"
-    r = failed[-1]
-    return f"{r.option} in a {network.elements[r.element].kind}"
+    return f"{r.option} {r.reason} in a {network.elements[r.element].kind} → {result.reason}"
 
 
 def run_network(seed: int, registries: dict[str, Any]) -> dict[str, Any]:

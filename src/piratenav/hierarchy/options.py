@@ -230,10 +230,18 @@ class BackUp(Option):
         ctl.sync_from_world()
         ctl.clamp("both")
         ctl.align_halves()
-        goal = max(situation.s_goal, ctl.monitor.start_tip_s)
+        mon = ctl.monitor
+        goal = max(situation.s_goal, mon.start_tip_s)
+
+        def arrived() -> bool:
+            # a deliberate reverse: the monitor's slid-back check (the middle 0.1 m behind
+            # its best) measures from here on; falling out of a port still ends the run
+            mon.best_mid_s = mon.middle_s()
+            return ctl.tip_s <= goal
+
         if goal < ctl.tip_s:
-            ctl.drive(-ctl.cfg.slow_speed, until=lambda: ctl.tip_s <= goal,
-                      timeout=self.timeout, progress=lambda: -ctl.tip_s)
+            ctl.drive(-ctl.cfg.slow_speed, until=arrived, timeout=self.timeout,
+                      progress=lambda: -ctl.tip_s)
         ctl.clamp("both")
         return Outcome(True, "backed up", ctl.ticks - ticks)
 
