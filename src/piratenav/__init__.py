@@ -4,10 +4,14 @@ from piratenav.tasks import TASKS
 
 __version__ = "0.1.0"
 
+#: The top level's environment (§4.4): Gymnasium id and ``module:class``. Not a row of the
+#: task table: it runs the tasks' policies as options.
+TOP_LEVEL_ENV = ("piratenav/Traverse-v0", "piratenav.hierarchy.traverse_env:TraverseEnv")
+
 
 def _register_envs() -> None:
-    """Register every task of :data:`piratenav.tasks.TASKS` with Gymnasium (lazily: the env
-    modules load on ``gym.make``)."""
+    """Register every task of :data:`piratenav.tasks.TASKS` and :data:`TOP_LEVEL_ENV` with
+    Gymnasium (lazily: the env modules load on ``gym.make``)."""
     try:
         import gymnasium
     except ImportError:  # the simulator and generator work without Gymnasium
@@ -15,10 +19,8 @@ def _register_envs() -> None:
     for row in TASKS:
         if row.env_id not in gymnasium.registry:
             gymnasium.register(id=row.env_id, entry_point=row.env)
-    # the top level's environment (§4.4): options over the tasks' policies, not a task row
-    if "piratenav/Traverse-v0" not in gymnasium.registry:
-        gymnasium.register(id="piratenav/Traverse-v0",
-                           entry_point="piratenav.hierarchy.traverse_env:TraverseEnv")
+    if TOP_LEVEL_ENV[0] not in gymnasium.registry:
+        gymnasium.register(id=TOP_LEVEL_ENV[0], entry_point=TOP_LEVEL_ENV[1])
 
 
 _register_envs()

@@ -42,10 +42,11 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from piratenav import TOP_LEVEL_ENV
 from piratenav.errors import InputError
 
 #: The Gymnasium id and the agent name a trained top-level policy would ship under.
-ENV_ID = "piratenav/Traverse-v0"
+ENV_ID = TOP_LEVEL_ENV[0]
 TOP_AGENT = "traverse"
 #: The options the action picks, in action order.
 OPTION_NAMES = ("clamp_drive", "rotate", "enter_turn", "back_turn", "back_up")
