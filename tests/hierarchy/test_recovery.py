@@ -94,3 +94,18 @@ def test_a_network_outside_the_range_is_refused_before_the_run() -> None:
     narrow = preset("straight", config=NetworkConfig(nominal_diameter=0.07))
     with pytest.raises(InputError, match="0.07 m"):
         run_hierarchy(narrow, registry=build_registry(learned=False))
+
+
+def test_scripted_options_where_learned_ones_were_asked_for_are_counted() -> None:
+    scripted = run_hierarchy(preset("corner", lead_out=2), seed=0,
+                             registry=build_registry(learned=False))
+    assert scripted.success and scripted.substitutes == 0  # asked for none
+    wanted = _with_drive(FailsOnce())
+    wanted.learned = True
+    result = run_hierarchy(preset("corner", lead_out=2), seed=0, registry=wanted)
+    assert result.success
+    # the turn (and any roll) have no learned version; the drives the short lead-out leaves
+    # too little room for run scripted as well
+    runs = [r for r in result.log if r.option in ("turn(scripted)", "rotate(scripted)",
+                                                   "clamp_drive(scripted)") and not r.fallback]
+    assert result.substitutes == len(runs) >= 1

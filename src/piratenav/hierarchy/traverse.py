@@ -253,6 +253,7 @@ class TopLevel:
                 return  # nothing left of this run (the previous turn ended at the stop point)
             label = scripted.label
             if not option.can_start(self.ctx, situation):
+                self.substitutes += option is not scripted
                 outcome = self.invoke(scripted, situation)
             else:
                 label = option.label
@@ -262,6 +263,7 @@ class TopLevel:
                     outcome = self.invoke(scripted, situation, fallback=True)
                 elif outcome.ok and situation.s_goal - self.ctl.tip_s > 0.005:
                     # the learned drive stops short of an open end (end_slack): the rest, slowly
+                    self.substitutes += option is not scripted
                     outcome = self.invoke(scripted, situation)
             if outcome.ok:
                 return
