@@ -98,6 +98,9 @@ def test_an_option_that_cannot_start_costs_a_little_and_runs_nothing() -> None:
     assert not term and env.top.ctl.time == t0 and r == pytest.approx(-env.config.idle_penalty)
     _, r, _, _, info = env.step(np.array([4, 0]))  # back up: the recovery primitive runs
     assert info["option"] == "back_up" and env.top.recoveries == 1
+    for _ in range(env.config.max_failures):  # nothing that can start, again and again
+        _, r, term, _, info = env.step(np.array([3, 0]))
+    assert term and info["reason"] == "stuck" and r < env.config.penalty
 
 
 def test_subgoal_slots_and_config_checks() -> None:
@@ -123,3 +126,20 @@ def test_ppo_trains_on_it_for_a_few_steps() -> None:
     assert model.num_timesteps == 4
     action, _ = model.predict(env.reset(seed=1)[0], deterministic=True)
     assert env.action_space.contains(action)
+
+
+def test_a_trained_top_level_drives_a_given_network(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from stable_baselines3 import PPO
+
+    from piratenav.hierarchy.traverse_env import run_learned_top
+    from piratenav.pipes.presets import preset
+
+    env = TraverseEnv(**SMALL)
+    path = tmp_path / "top.zip"
+    PPO("MultiInputPolicy", env, n_steps=4, batch_size=4, seed=0, device="cpu").save(path)
+    net = preset("straight")
+    result = run_learned_top(net, path, seed=2, options="scripted", max_sim_time=10.0)
+    # an untrained policy: whatever it picks, the run is on the given network and reports
+    assert result.route == list(range(len(net.elements))) and result.seed == 2
+    assert result.reason and result.sim_time > 0.0
+    assert result.success == (result.reason == "reached target")

@@ -62,10 +62,18 @@ def _cmd_traverse(args: argparse.Namespace) -> int:
 
         check_rendering()
         hook = VideoHook()
-    registry = build_registry(learned=args.options == "learned")
-    result = run_hierarchy(net, target=args.to, seed=args.seed, registry=registry,
-                           max_sim_time=args.max_sim_time, on_frame=hook,
-                           frame_every=args.frame_every, fallback=not args.no_fallback)
+    if args.top == "learned":
+        from piratenav.hierarchy.traverse_env import run_learned_top
+
+        result = run_learned_top(net, require_top_policy(), seed=args.seed, target=args.to,
+                                 options=args.options, fallback=not args.no_fallback,
+                                 max_sim_time=args.max_sim_time, on_frame=hook,
+                                 frame_every=args.frame_every)
+    else:
+        registry = build_registry(learned=args.options == "learned")
+        result = run_hierarchy(net, target=args.to, seed=args.seed, registry=registry,
+                               max_sim_time=args.max_sim_time, on_frame=hook,
+                               frame_every=args.frame_every, fallback=not args.no_fallback)
     if hook is not None:
         hook.save(args.video, fps=max(1, round(100 / args.frame_every / 2.0)))
     summary = traverse_summary(result, args.top, args.options, not args.no_fallback)

@@ -28,7 +28,7 @@ Reward (§4.4): ``reward_waypoint`` for each bend the front tip passes (a waypoi
 target, ``time_penalty`` per simulated second, ``idle_penalty`` for an option that could not
 start; ``penalty`` and the episode's end for leaving the route (a turn subgoal that selects
 another outlet, a wrong branch, a fall) or getting stuck (``max_failures`` options in a row
-that failed). Scenario (§5.3.4): ``segments`` = 5, half the bends tees, every tee transversal,
+that failed or could not start). Scenario (§5.3.4): ``segments`` = 5, half the bends tees, every tee transversal,
 a fresh network from every reset's seed.
 """
 
@@ -93,6 +93,8 @@ class TraverseConfig:
     max_length: int | None = None
     #: ``learned``: the shipped sub-policies where they exist; ``scripted``: none.
     options: Literal["learned", "scripted"] = "learned"
+    #: A failed learned drive may hand over to the scripted drive (else the option fails).
+    fallback: bool = True
     #: Waypoints ahead in the observation.
     waypoints: int = 3
     reward_waypoint: float = 1.0
@@ -136,6 +138,9 @@ class TraverseEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     # ---- episode -------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
               ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """A fresh network from the seed; ``options`` may give instead a ``network`` (and a
+        ``target`` straight, the ``run_seed`` of the start roll, an ``on_frame`` hook and its
+        ``frame_every``), as :func:`run_learned_top` does."""
         super().reset(seed=seed)
         from piratenav.apps.network import make_network
         from piratenav.control import RunStopped, start_run
@@ -144,15 +149,23 @@ class TraverseEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         from piratenav.pipes.route import plan_scripted_route
 
         c = self.config
+        opts = options or {}
         net_seed = int(self.np_random.integers(2**31))
-        net = make_network(net_seed, {"segments": c.segments, "p_tee": c.p_tee,
-                                      "p_transversal": c.p_transversal,
-                                      "first_length": c.first_length,
-                                      "min_length": c.min_length, "max_length": c.max_length})
-        order, _, _ = plan_scripted_route(net)
-        ctl, _, rng = start_run(net, order, net_seed, None, None, None, c.max_sim_time, None, 4)
+        net = opts.get("network")
+        if net is None:
+            net = make_network(net_seed, {
+                "segments": c.segments, "p_tee": c.p_tee, "p_transversal": c.p_transversal,
+                "first_length": c.first_length, "min_length": c.min_length,
+                "max_length": c.max_length})
+        order, target, _ = plan_scripted_route(net, target=opts.get("target"))
+        run_seed = int(opts.get("run_seed", net_seed))
+        ctl, roll, rng = start_run(net, order, run_seed, None, None, None, c.max_sim_time,
+                                   opts.get("on_frame"), int(opts.get("frame_every", 4)))
+        self.start = {"network": net, "route": order, "target": target, "roll": roll,
+                      "seed": run_seed}
         noise = np.random.default_rng(int(rng.integers(2**63)))
-        self.top = TopLevel(OptionContext(ctl, noise), self.registry, retries=0)
+        self.top = TopLevel(OptionContext(ctl, noise), self.registry, fallback=c.fallback,
+                            retries=0)
         self.sensors = self.top.ctx.get_sensors()
         cfg = ctl.cfg
         self._bends = ctl.route.bends
@@ -191,6 +204,7 @@ class TraverseEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         reward -= c.time_penalty * (ctl.time - t0)
         if not ran:
             reward -= c.idle_penalty
+            self._failures += 1
         cleared = sum(1 for b in self._bends if ctl.tip_s > b.s_exit)
         reward += c.reward_waypoint * max(0, cleared - self._cleared)
         self._cleared = max(self._cleared, cleared)
@@ -327,3 +341,41 @@ class TraverseEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
     def close(self) -> None:
         self.top = None
+
+
+def run_learned_top(network: Any, policy: Any, *, seed: int = 0, target: int | None = None,
+                    options: Literal["learned", "scripted"] = "learned",
+                    fallback: bool = True, max_sim_time: float | None = None,
+                    on_frame: Any = None, frame_every: int = 4) -> Any:
+    """Traverse ``network`` with a trained top-level policy (an SB3 model zip trained on
+    Traverse-v0) choosing the options, until the episode ends; the
+    :class:`~piratenav.hierarchy.traverse.HierarchyResult` of the run."""
+    import time
+
+    from stable_baselines3 import PPO
+
+    from piratenav.hierarchy.traverse import HierarchyResult
+
+    t_wall = time.perf_counter()
+    env = TraverseEnv(options=options, fallback=fallback, max_sim_time=max_sim_time,
+                      max_options=1000)
+    model = PPO.load(str(policy), device="cpu")
+    obs, _ = env.reset(seed=seed, options={"network": network, "target": target,
+                                           "run_seed": seed, "on_frame": on_frame,
+                                           "frame_every": frame_every})
+    reason = "options exhausted"
+    while True:
+        action, _ = model.predict(obs, deterministic=True)
+        obs, _, terminated, truncated, info = env.step(action)
+        if terminated or truncated:
+            reason = info.get("reason", reason)
+            break
+    top, ctl, start = env.top, env.top.ctl, env.start
+    return HierarchyResult(
+        success=reason == "reached target", reason=reason, sim_time=ctl.time,
+        distance=ctl.monitor.distance, elements_visited=list(ctl.monitor.visited),
+        route=start["route"], target=start["target"], start_roll=start["roll"], seed=seed,
+        log=top.log, fallbacks=top.fallbacks, recoveries=top.recoveries,
+        substitutes=top.substitutes, registry=env.registry.describe(),
+        why=dict(env.registry.why), wall_time=time.perf_counter() - t_wall,
+        problems=ctl.monitor.all_problems())
