@@ -166,7 +166,7 @@ def write_markdown(data: dict[str, Any], path: Path) -> None:
         lines += ["", "## Clamping range", "",
                   f"Default robot: [{lo:.4g}, {hi:.4g}] m. Widest: the clamp fit's apex bend "
                   "reaches the bending joints' range. Narrowest: the fit's apex bend at least "
-                  f"{MIN_APEX_BEND} rad, from this sweep (scripted moves, seed 0's roll 0, "
+                  f"{MIN_APEX_BEND} rad, from this sweep (scripted moves, start roll 0, "
                   "`--clamp-sweep`):", "",
                   "| preset | diameter (m) | apex bend of the fit (rad) | result | sim time (s) |",
                   "|---|---|---|---|---|"]
