@@ -26,7 +26,7 @@ PROGRAMS = ("piratenav", ".venv/bin/piratenav")
 #: Commands that run as typed in the default suite (seconds each).
 CHEAP = {"network", "scripted"}
 #: Commands that run in the slow suite, after :data:`BUDGET` (minutes as typed).
-SLOW = {"train", "eval", "export", "plot", "demo", "bench", "demos", "explore"}
+SLOW = {"train", "eval", "export", "plot", "demo", "bench", "demos", "explore", "traverse"}
 #: Commands that only parse, and why.
 PARSE_ONLY = {
     "tune": "starts Ray and trains a population of PPO trials: minutes even at two trials of two "

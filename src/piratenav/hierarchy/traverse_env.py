@@ -142,10 +142,11 @@ class TraverseEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         ``target`` straight, the ``run_seed`` of the start roll, an ``on_frame`` hook and its
         ``frame_every``), as :func:`run_learned_top` does."""
         super().reset(seed=seed)
-        from piratenav.apps.network import make_network
         from piratenav.control import RunStopped, start_run
         from piratenav.hierarchy.options import OptionContext
         from piratenav.hierarchy.traverse import TopLevel
+        from piratenav.pipes.config import NetworkConfig
+        from piratenav.pipes.generate import generate
         from piratenav.pipes.route import plan_scripted_route
 
         c = self.config
@@ -153,10 +154,10 @@ class TraverseEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         net_seed = int(self.np_random.integers(2**31))
         net = opts.get("network")
         if net is None:
-            net = make_network(net_seed, {
-                "segments": c.segments, "p_tee": c.p_tee, "p_transversal": c.p_transversal,
-                "first_length": c.first_length, "min_length": c.min_length,
-                "max_length": c.max_length})
+            net = generate(NetworkConfig.from_options(
+                segments=c.segments, p_tee=c.p_tee, p_transversal=c.p_transversal,
+                first_length=c.first_length, min_length=c.min_length, max_length=c.max_length),
+                np.random.default_rng(net_seed), meta={"seed": net_seed})
         order, target, _ = plan_scripted_route(net, target=opts.get("target"))
         run_seed = int(opts.get("run_seed", net_seed))
         ctl, roll, rng = start_run(net, order, run_seed, None, None, None, c.max_sim_time,
