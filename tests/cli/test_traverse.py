@@ -76,6 +76,7 @@ def test_the_demo_and_the_scripted_run_refuse_an_out_of_range_network_too(tmp_pa
     line = assert_one_line_error(run("demo", *wide_start, "--no-video", "--segments", "1",
                                      "--out", str(tmp_path / "demo")), "diameter")
     assert "clamping range" in line
+    assert not (tmp_path / "demo" / "network.json").exists()  # refused before writing anything
     path = tmp_path / "wide.json"
     preset("straight", wide=True, config=NetworkConfig(nominal_diameter=0.12)).save(path)
     assert "clamping range" in assert_one_line_error(

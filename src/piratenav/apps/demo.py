@@ -72,6 +72,7 @@ def run_demo(options: DemoOptions) -> DemoResult:
     from piratenav.hierarchy import build_registry, run_hierarchy
     from piratenav.apps.video import VideoRecorder, narrate
     from piratenav.pipes.planning import plan_route
+    from piratenav.robot.clamping import check_clamping_range
     from piratenav.sim.render import check_rendering, check_video_path
 
     out = Path(options.out)
@@ -79,6 +80,7 @@ def run_demo(options: DemoOptions) -> DemoResult:
     check_video_path(video)
     net = make_network(options.seed, demo_network_options(options.network), preset=options.preset,
                        wide=options.wide, rotation=options.rotation)
+    check_clamping_range(net)  # before anything is written
     if options.video:
         check_rendering()
     route = plan_route(net)
