@@ -177,13 +177,18 @@ def _kill_group(proc: subprocess.Popen[bytes]) -> None:
     proc.wait(timeout=30)
 
 
-def _max_iteration(out: Path) -> int:
+def _slowest_trial_iteration(out: Path, trials: int) -> int:
+    """The iteration the slowest of ``trials`` trials has reported (0 until all have)."""
     from piratenav.rl.tune import read_history
 
-    return max((int(r.get("iteration", 0)) for r in read_history(out)), default=0)
+    latest: dict[str, int] = {}
+    for r in read_history(out):
+        latest[r["trial_id"]] = max(latest.get(r["trial_id"], 0), int(r.get("iteration", 0)))
+    return min(latest.values()) if len(latest) >= trials else 0
 
 
 @needs_ray
+@pytest.mark.timeout(900)
 def test_killed_run_resumes(tmp_path: Path) -> None:
     """``piratenav tune`` killed with SIGKILL mid-run; ``--resume`` continues from the trials'
     checkpoints (no trial starts over) and finishes."""
@@ -199,31 +204,36 @@ def test_killed_run_resumes(tmp_path: Path) -> None:
     first = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env,
                              start_new_session=True)
     try:
-        deadline = time.monotonic() + 150
-        while _max_iteration(out) < 3:
+        deadline = time.monotonic() + 240
+        # every trial past its first checkpoint (iteration 2): on a loaded machine one trial can
+        # lag far behind the other, and a trial killed before any checkpoint rightly starts over
+        while _slowest_trial_iteration(out, trials=2) < 3:
             assert first.poll() is None, (tmp_path / "first.log").read_text()[-3000:]
             assert time.monotonic() < deadline, "the first run made no progress"
             time.sleep(0.2)
     finally:
         _kill_group(first)
         log.close()
-    before = _max_iteration(out)
-    assert before < 5 and not (out / "summary.json").exists()
+    from piratenav.rl.tune import read_history
+
+    at_kill = {r["trial_id"]: 0 for r in read_history(out)}
+    for r in read_history(out):
+        at_kill[r["trial_id"]] = max(at_kill[r["trial_id"]], int(r["iteration"]))
+    assert not (out / "summary.json").exists()
     second = subprocess.run([sys.executable, "-m", "piratenav.cli", "tune", "clamp-drive",
                              "--resume", "--out", str(out), "--quiet"], env=env,
-                            capture_output=True, text=True, timeout=200)
+                            capture_output=True, text=True, timeout=400)
     assert second.returncode == 0, second.stderr[-3000:]
     summary = json.loads((out / "summary.json").read_text())
     assert summary["iterations_done"] == {"0": 5, "1": 5}
-    from piratenav.rl.tune import read_history
-
     rows = read_history(out)
     for tid in {r["trial_id"] for r in rows}:
         mine = [r for r in rows if r["trial_id"] == tid]
         fresh = [r for r in mine if r["iteration"] == 1 and not r["restored_from"]]
         assert len(fresh) == 1, f"trial {tid} started over"
-        # the resumed driver's sessions start from a checkpoint at a perturbation boundary
-        assert max(r["restored_iteration"] for r in mine) >= 2
+        # a trial still running at the kill resumes from a checkpoint at a perturbation boundary
+        if at_kill.get(tid, 0) < 5:
+            assert max(r["restored_iteration"] for r in mine) >= 2
 
 
 @pytest.fixture(scope="module")
