@@ -140,6 +140,13 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_policy_arguments(p: argparse.ArgumentParser, agents: str) -> None:
+    """AGENT and ``--policy``, as ``eval`` and ``export`` take them."""
+    p.add_argument("agent", type=agent_name, help=f"one of {agents}")
+    p.add_argument("--policy", type=Path, help="model .zip or run directory (default: the "
+                                               "shipped policy)")
+
+
 def add_parsers(sub: Any, parser_class: type[argparse.ArgumentParser]) -> None:
     """``train``, ``eval``, ``export`` and ``plot`` (piratenav.rl)."""
     from piratenav.rl.config import AGENTS
@@ -188,9 +195,7 @@ def add_parsers(sub: Any, parser_class: type[argparse.ArgumentParser]) -> None:
     de.set_defaults(func=_cmd_demos)
 
     ev = sub.add_parser("eval", help="evaluate a policy on fresh-seed episodes")
-    ev.add_argument("agent", type=agent_name, help=f"one of {agents}")
-    ev.add_argument("--policy", type=Path, help="model .zip or run directory (default: the "
-                                                "shipped policy)")
+    _add_policy_arguments(ev, agents)
     ev.add_argument("--episodes", type=positive_int, default=200, help="episodes (default 200)")
     ev.add_argument("--seed", type=seed_int, default=0, help="evaluation seed (default 0)")
     ev.add_argument("--deterministic", action="store_true",
@@ -209,9 +214,7 @@ def add_parsers(sub: Any, parser_class: type[argparse.ArgumentParser]) -> None:
     ev.set_defaults(func=_cmd_eval)
 
     ex = sub.add_parser("export", help="write a policy as ONNX for the robot's own computer")
-    ex.add_argument("agent", type=agent_name, help=f"one of {agents}")
-    ex.add_argument("--policy", type=Path, help="model .zip or run directory (default: the "
-                                                "shipped policy)")
+    _add_policy_arguments(ex, agents)
     ex.add_argument("--onnx", type=Path, metavar="OUT", required=True,
                     help="the ONNX file to write (inputs image, state[, goal]; output action)")
     ex.set_defaults(func=_cmd_export)
