@@ -1,0 +1,365 @@
+"""Train and ship a sub-policy: the operator's demonstrations, behaviour cloning, PPO, a card.
+
+    python benchmarks/ship_policy.py AGENT demos  [--demos-dir DIR]
+    python benchmarks/ship_policy.py AGENT train  [--run DIR] [--timesteps N]
+    python benchmarks/ship_policy.py AGENT select [--run DIR] [--episodes 50]
+    python benchmarks/ship_policy.py AGENT ship   [--run DIR] [--model ZIP] [--episodes 200]
+    python benchmarks/ship_policy.py AGENT card
+
+``demos`` records the scripted operator's successful episodes (``piratenav demos``) with the
+agent's recipe below; ``train`` clones them into the policy and goes on with PPO, checkpointing
+(it resumes a run that has checkpoints); ``select`` evaluates the cloned start and every kept
+checkpoint with the mean action on *selection* seeds (evaluation seed 1) and prints the best;
+``ship`` evaluates one model on the *test* seeds (evaluation seed 0, never seen by training or
+selection), with the mean action and sampled, beside the task baselines of
+``results/task_baselines.json``, and copies it with ``card.json`` and ``card.md`` into
+``src/piratenav/policies/AGENT/``; ``card`` rewrites card.md from card.json. Prints JSON. Every
+evaluation uses the task's success as the next option needs it (``success_rule="held"``) with
+domain randomisation on, as the baselines do.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+RUNS = ROOT / "runs"
+#: Evaluation seeds: ``ship`` reports on seed 0 (the baselines' seeds), ``select`` picks on 1.
+TEST_SEED, SELECT_SEED = 0, 1
+#: How every learned figure is judged (the baselines' env options).
+EVAL_ENV: dict[str, Any] = {"randomize": True, "success_rule": "held"}
+
+#: Per agent: env options of demos, training and evaluation; run overrides; demonstrations.
+RECIPES: dict[str, dict[str, Any]] = {
+    "clamp-drive": {
+        "env": {"randomize": True},
+        "demos": 100,
+        "overrides": {"ppo.learning_rate": 3e-4, "ppo.log_std_init": -1.0, "bc.epochs": 30,
+                      "train.timesteps": 40_960, "train.checkpoint_every": 8_192,
+                      "train.keep_checkpoints": 8},
+    },
+    "back-turn": {
+        "env": {"randomize": True},
+        "demos": 100,
+        "overrides": {"ppo.learning_rate": 1e-4, "ppo.log_std_init": -1.0, "bc.epochs": 30,
+                      "train.timesteps": 40_960, "train.checkpoint_every": 8_192,
+                      "train.keep_checkpoints": 8},
+    },
+    "rotate": {
+        "env": {"randomize": True, "success_halves": "both"},
+        "demos": 100,
+        "overrides": {"ppo.learning_rate": 1e-4, "ppo.log_std_init": -1.0, "bc.epochs": 30,
+                      "train.timesteps": 40_960, "train.checkpoint_every": 8_192,
+                      "train.keep_checkpoints": 8},
+    },
+    "enter-turn": {
+        # The operator's controls replay only with a servo-held clamp joint and all six wheels.
+        "env": {"randomize": True, "action_space": "12", "forced_clamp": False,
+                "tee_orientation": "random"},
+        "demos": 100,
+        "demo_attempts": 400,
+        "overrides": {"ppo.learning_rate": 1e-4, "ppo.log_std_init": -1.0, "bc.epochs": 30,
+                      "policy.model": "old-cnn",
+                      "train.timesteps": 40_960, "train.checkpoint_every": 8_192,
+                      "train.keep_checkpoints": 8},
+    },
+}
+
+
+def _recipe(agent: str) -> dict[str, Any]:
+    if agent not in RECIPES:
+        raise SystemExit(f"agent: one of {', '.join(RECIPES)}")
+    return RECIPES[agent]
+
+
+def demos_dir(agent: str, args: argparse.Namespace) -> Path:
+    return Path(args.demos_dir) if args.demos_dir else RUNS / "demos" / agent
+
+
+def run_dir(agent: str, args: argparse.Namespace) -> Path:
+    return Path(args.run) if args.run else RUNS / f"ship-{agent}"
+
+
+def overrides(agent: str, args: argparse.Namespace) -> dict[str, Any]:
+    r = _recipe(agent)
+    out = {f"env.{k}": v for k, v in r["env"].items()}
+    out.update(r["overrides"])
+    out["train.demos"] = str(demos_dir(agent, args))
+    out["train.seed"] = args.train_seed
+    if args.timesteps is not None:
+        out["train.timesteps"] = args.timesteps
+    return out
+
+
+def command_line(agent: str, args: argparse.Namespace) -> str:
+    sets = " ".join(f"--set {k}={v}" for k, v in overrides(agent, args).items()
+                    if k not in ("train.demos", "train.seed", "train.timesteps"))
+    o = overrides(agent, args)
+    return (f"piratenav train {agent} --demos {o['train.demos']} --timesteps "
+            f"{o['train.timesteps']} --seed {o['train.seed']} {sets}")
+
+
+def cmd_demos(agent: str, args: argparse.Namespace) -> dict[str, Any]:
+    from piratenav.rl.demos import record_demos
+
+    r = _recipe(agent)
+    t0 = time.monotonic()
+    result = record_demos(agent, r["demos"], demos_dir(agent, args), seed=args.demo_seed,
+                          max_attempts=r.get("demo_attempts"), env_overrides=dict(r["env"]))
+    out = {k: v for k, v in result.items() if k != "episodes"}
+    out["recorded"] = len(result["episodes"])
+    out["wall_s"] = round(time.monotonic() - t0, 1)
+    return out
+
+
+def cmd_train(agent: str, args: argparse.Namespace) -> dict[str, Any]:
+    from piratenav.rl.config import make_config
+    from piratenav.rl.train import latest_checkpoint, train
+
+    out = run_dir(agent, args)
+    if latest_checkpoint(out) is not None:
+        result = train(None, out, resume=True, timesteps=args.timesteps, progress=False)
+    else:
+        result = train(make_config(agent, overrides(agent, args)), out, progress=False)
+    return result.summary
+
+
+def candidates(out: Path) -> list[tuple[str, Path]]:
+    """The cloned start and every kept checkpoint of a run, by their timesteps."""
+    found = []
+    for ckpt in sorted((out / "checkpoints").glob("*")):
+        state = ckpt / "state.json"
+        if (ckpt / "model.zip").exists() and state.exists():
+            steps = int(json.loads(state.read_text())["timesteps"])
+            found.append((steps, ckpt / "model.zip"))
+    return [(f"{steps}", path) for steps, path in sorted(found)]
+
+
+def _eval(agent: str, model: Path, episodes: int, seed: int, deterministic: bool,
+          workers: int) -> dict[str, Any]:
+    from piratenav.rl.evaluate import evaluate
+
+    env = dict(EVAL_ENV)
+    env.update({k: v for k, v in _recipe(agent)["env"].items() if k != "randomize"})
+    ev = evaluate(agent, policy=model, episodes=episodes, seed=seed, deterministic=deterministic,
+                  env_overrides=env, workers=workers,
+                  log=lambda line: print(line, file=sys.stderr))
+    return {k: v for k, v in ev.items() if k != "policy"}
+
+
+def cmd_select(agent: str, args: argparse.Namespace) -> dict[str, Any]:
+    out = run_dir(agent, args)
+    rows = []
+    for steps, model in candidates(out):
+        ev = _eval(agent, model, args.episodes, SELECT_SEED, True, args.workers)
+        rows.append({"timesteps": int(steps), "model": str(model),
+                     "success_mean": ev["success_rate"],
+                     "wrong_target_mean": ev.get("wrong_target_rate", 0.0)})
+        print(json.dumps(rows[-1]), file=sys.stderr)
+    best = max(rows, key=lambda r: (r["success_mean"] - r["wrong_target_mean"], -r["timesteps"]))
+    result = {"agent": agent, "seed": SELECT_SEED, "episodes": args.episodes, "rows": rows,
+              "best": best}
+    (out / "selection.json").write_text(json.dumps(result, indent=1) + "\n")
+    return result
+
+
+def baselines(agent: str) -> dict[str, Any]:
+    path = ROOT / "results" / "task_baselines.json"
+    if not path.exists():
+        return {}
+    data = json.loads(path.read_text())
+    row = data.get("tasks", {}).get(agent)
+    if not row:
+        return {}
+    return {"command": data.get("command"), "seeds": data.get("seeds"), "env": row.get("env"),
+            "rows": {k: {"episodes": v.get("episodes"), "held": v.get("held"),
+                         "thesis": v.get("thesis")}
+                     for k, v in row.get("baselines", {}).items()
+                     if not k.startswith("learned")}}
+
+
+def cmd_ship(agent: str, args: argparse.Namespace) -> dict[str, Any]:
+    from piratenav.policies import policy_dir
+    from piratenav.rl.config import load_config
+    from piratenav.rl.metrics import read_episodes, summarise
+
+    out = run_dir(agent, args)
+    if args.model:
+        model = Path(args.model)
+    else:
+        sel = json.loads((out / "selection.json").read_text())
+        model = Path(sel["best"]["model"])
+    state_path = model.parent / "state.json"
+    state = json.loads(state_path.read_text()) if state_path.exists() else {}
+    config = load_config(str(out / "config.json"))
+    manifest = json.loads((demos_dir(agent, args) / "manifest.json").read_text())
+    summary = json.loads((out / "summary.json").read_text()) if (out / "summary.json").exists() else {}
+    timesteps = int(state.get("timesteps", summary.get("timesteps", 0)))
+    rows = [r for r in read_episodes(out / "episodes.csv") if r["timestep"] <= timesteps] \
+        if (out / "episodes.csv").exists() else []
+    mean = _eval(agent, model, args.episodes, TEST_SEED, True, args.workers)
+    sampled = _eval(agent, model, args.episodes, TEST_SEED, False, args.workers)
+    selection = json.loads((out / "selection.json").read_text()) \
+        if (out / "selection.json").exists() else None
+    card = {
+        "agent": agent,
+        "env_id": config.env_id,
+        "recipe": _recipe(agent),
+        "config": config.model_dump(mode="json"),
+        "flat_config": config.flat(),
+        "demos": {"episodes": len(manifest["episodes"]), "attempts": manifest["attempts"],
+                  "steps": int(sum(e["steps"] for e in manifest["episodes"])),
+                  "operator_success_rate": manifest["operator_success_rate"],
+                  "replay_success_rate": manifest["replay_success_rate"],
+                  "seed": manifest["seed"], "env": manifest["env"]},
+        "timesteps": timesteps,
+        "wall_time": float(state.get("wall_time", summary.get("wall_time", 0.0))),
+        "machine": summary.get("machine", state.get("machine", "")),
+        "training": summarise(rows) if rows else None,
+        "selection": selection,
+        "eval_env": EVAL_ENV | {k: v for k, v in _recipe(agent)["env"].items()
+                                if k != "randomize"},
+        "eval_mean": mean,
+        "eval_sampled": sampled,
+        "baselines": baselines(agent),
+        "command": command_line(agent, args),
+        "eval_command": (f"piratenav eval {agent} --episodes {args.episodes} --seed {TEST_SEED} "
+                         + " ".join(f"--set env.{k}={v}" for k, v in
+                                    (EVAL_ENV | _recipe(agent)["env"]).items())
+                         + " --deterministic --json"),
+    }
+    ship = Path(args.ship_dir) if args.ship_dir else policy_dir(agent)
+    ship.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(model, ship / "model.zip")
+    (ship / "card.json").write_text(json.dumps(card, indent=1) + "\n")
+    (ship / "card.md").write_text(card_md(card))
+    return {"shipped": str(ship), "mean": mean["success_rate"],
+            "sampled": sampled["success_rate"], "episodes": args.episodes}
+
+
+def _pct(x: float | None) -> str:
+    return "—" if x is None else f"{100 * x:.1f}%"
+
+
+def card_md(card: dict[str, Any]) -> str:
+    from piratenav.tasks import agent_task
+
+    agent = card["agent"]
+    row = agent_task(agent)
+    mean, sampled = card["eval_mean"], card["eval_sampled"]
+    lines = [
+        f"# {agent} policy",
+        "",
+        f"`{card['env_id']}`: {row.summary}. Success as the next option needs it "
+        f"(`success_rule=held`), domain randomisation on; env options of training and "
+        f"evaluation: `{json.dumps(card['recipe']['env'])}`.",
+        "",
+        "## Result",
+        "",
+        f"{mean['episodes']} fresh test episodes (evaluation seed {mean['seed']}, episode seeds "
+        f"`{mean['episode_seeds']}`: odd, never a training seed; the model was picked on "
+        f"evaluation seed {SELECT_SEED}).",
+        "",
+        "| policy | episodes | success | wrong target |",
+        "|---|---|---|---|",
+        f"| **this policy, mean action** | {mean['episodes']} | **{_pct(mean['success_rate'])}** | "
+        f"{_pct(mean.get('wrong_target_rate'))} |",
+        f"| this policy, sampled | {sampled['episodes']} | {_pct(sampled['success_rate'])} | "
+        f"{_pct(sampled.get('wrong_target_rate'))} |",
+    ]
+    for name, b in card.get("baselines", {}).get("rows", {}).items():
+        lines.append(f"| {name} (baseline) | {b['episodes']} | {_pct(b['held'])} | |")
+    lines += [
+        "",
+        "The baselines come from `benchmarks/task_baselines.py` on the first "
+        f"{max([b['episodes'] or 0 for b in card.get('baselines', {}).get('rows', {}).values()] or [0])} "
+        "of the same test seeds (`results/task_baselines.md`).",
+        "",
+        "By configuration (mean action / sampled):",
+        "",
+        "| configuration | episodes | mean action | sampled |",
+        "|---|---|---|---|",
+    ]
+    for key, v in mean.get("breakdown", {}).items():
+        s = sampled.get("breakdown", {}).get(key, {})
+        lines.append(f"| {key} | {v['episodes']} | {_pct(v['success_rate'])} | "
+                     f"{_pct(s.get('success_rate'))} |")
+    lines += [
+        "",
+        f"Failures (mean action): {mean.get('failures') or 'none'}.",
+        "",
+        "## How it was trained",
+        "",
+    ]
+    d = card["demos"]
+    lines.append(
+        f"1. The scripted operator's successful episodes, recorded in the task's own observation "
+        f"and action space (`piratenav demos`): {d.get('episodes')} of {d.get('attempts')} tried "
+        f"(operator success {_pct(d.get('operator_success_rate'))}; "
+        f"{_pct(d.get('replay_success_rate'))} of them also succeed replayed through `env.step`).")
+    lines.append(
+        f"2. Behaviour cloning of their actions ({card['config']['bc']['epochs']} epochs, "
+        "log-likelihood of the operator's action under the policy's Gaussian; the value head "
+        "regresses the demonstrations' returns).")
+    tr = card.get("training") or {}
+    lines.append(
+        f"3. PPO from the cloned weights: this model is the one at **{card['timesteps']:,} PPO "
+        f"steps**, {card['wall_time'] / 60:.1f} min of training wall time on {card['machine']}"
+        + (f" (training episodes' success {_pct(tr.get('success_rate'))} over "
+           f"{tr.get('episodes')} episodes)" if tr else "") + ".")
+    if card.get("selection"):
+        sel = card["selection"]
+        lines.append(
+            f"4. Picked with the mean action on {sel['episodes']} selection episodes "
+            f"(evaluation seed {sel['seed']}) among the cloned start and the checkpoints: "
+            + ", ".join(f"{r['timesteps']:,} steps {_pct(r['success_mean'])}"
+                        for r in sel["rows"]) + ".")
+    lines += ["", "| parameter | value |", "|---|---|"]
+    for k, v in card["flat_config"].items():
+        lines.append(f"| `{k}` | `{v}` |")
+    lines += ["", "```", f"python benchmarks/ship_policy.py {agent} demos",
+              f"python benchmarks/ship_policy.py {agent} train", 
+              f"python benchmarks/ship_policy.py {agent} select",
+              f"python benchmarks/ship_policy.py {agent} ship",
+              "# the same by hand:", card["command"], card["eval_command"], "```", ""]
+    return "\n".join(lines)
+
+
+def cmd_card(agent: str, args: argparse.Namespace) -> dict[str, Any]:
+    from piratenav.policies import policy_dir
+
+    ship = Path(args.ship_dir) if args.ship_dir else policy_dir(agent)
+    card = json.loads((ship / "card.json").read_text())
+    (ship / "card.md").write_text(card_md(card))
+    return {"card": str(ship / "card.md")}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("agent", choices=tuple(RECIPES))
+    parser.add_argument("command", choices=("demos", "train", "select", "ship", "card"))
+    parser.add_argument("--demos-dir", help="demonstrations folder (default runs/demos/AGENT)")
+    parser.add_argument("--run", help="run folder (default runs/ship-AGENT)")
+    parser.add_argument("--model", help="ship this model.zip instead of select's best")
+    parser.add_argument("--ship-dir", help="ship into this folder (default: the package's "
+                        "policies/AGENT)")
+    parser.add_argument("--timesteps", type=int, help="PPO steps (default: the recipe's)")
+    parser.add_argument("--episodes", type=int, default=200)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--train-seed", type=int, default=0)
+    parser.add_argument("--demo-seed", type=int, default=0)
+    args = parser.parse_args()
+    fn = {"demos": cmd_demos, "train": cmd_train, "select": cmd_select, "ship": cmd_ship,
+          "card": cmd_card}[args.command]
+    print(json.dumps(fn(args.agent, args)))
+
+
+if __name__ == "__main__":
+    main()
