@@ -2,8 +2,8 @@
 sub-policies.
 
 * :mod:`piratenav.hierarchy.options` — the option interface (initiation, termination,
-  subgoal), the scripted options, the learned clamp drive, and the registry that picks a
-  learned policy where one ships and the scripted move elsewhere;
+  subgoal), the scripted options, the learned ones (clamp drive, rotate, turn), and the
+  registry that picks a learned policy where one ships and the scripted move elsewhere;
 * :mod:`piratenav.hierarchy.traverse` — the top-level controller that walks a planned route
   (recovering by back-up/retry) and :func:`run_hierarchy`, the entry point of ``piratenav
   demo`` and ``piratenav traverse``;
@@ -15,6 +15,9 @@ from piratenav.hierarchy.options import (
     OPTIONS,
     BackUp,
     LearnedClampDrive,
+    LearnedOption,
+    LearnedRotate,
+    LearnedTurn,
     Option,
     OptionContext,
     OptionSpec,
@@ -24,7 +27,9 @@ from piratenav.hierarchy.options import (
     ScriptedRotate,
     ScriptedTurn,
     Situation,
+    SubPolicy,
     build_registry,
+    check_turn_subgoal,
 )
 from piratenav.hierarchy.traverse import (
     HierarchyResult,
@@ -35,7 +40,9 @@ from piratenav.hierarchy.traverse import (
 )
 
 __all__ = [
-    "OPTIONS", "BackUp", "HierarchyResult", "LearnedClampDrive", "Option", "OptionContext", "OptionRun",
-    "OptionSpec", "Outcome", "Registry", "ScriptedDrive", "ScriptedRotate", "ScriptedTurn",
-    "Situation", "TopLevel", "build_registry", "run_hierarchy", "subgoal_of",
+    "OPTIONS", "BackUp", "HierarchyResult", "LearnedClampDrive", "LearnedOption",
+    "LearnedRotate", "LearnedTurn", "Option", "OptionContext", "OptionRun", "OptionSpec",
+    "Outcome", "Registry", "ScriptedDrive", "ScriptedRotate", "ScriptedTurn", "Situation",
+    "SubPolicy", "TopLevel", "build_registry", "check_turn_subgoal", "run_hierarchy",
+    "subgoal_of",
 ]

@@ -5,23 +5,26 @@ The route (:func:`~piratenav.pipes.planning.plan_route`, §5.2) is cut at its be
 straight runs. For each run and bend the top level invokes, in order:
 
 1. ``clamp_drive`` along the run to a stop point ``roll_clearance`` before the next bend (or
-   to the target's far end): the learned policy when its initiation condition holds (the whole
-   robot in the run, enough run left), else the scripted drive. A learned drive that fails its
-   termination check (stalls, times out, leaves the network) hands over to the scripted drive
-   — a *fallback*, counted; at the target the learned drive stops a few centimetres early and
-   the scripted drive creeps to the end;
+   to the target's far end); at the target the learned drive stops a few centimetres early
+   and the scripted drive creeps to the end;
 2. ``rotate`` to the roll the bend asks for (subgoal: the roll angle, fig. 4.1), when the
    robot is not already within 5° of it;
 3. ``turn`` through the bend (subgoal: ``left``/``right`` where it names the outlet, else the
    Table 4.1 direction, §4.3.3; fig. 4.2).
 
-An option that jams (no progress for ``jam_time``) or, learned, stalls hands back to the top
-level. With ``fallback`` a failed learned drive hands over to the scripted drive (a fallback);
-otherwise — and for a jammed scripted option — the top level *recovers*: the ``back_up``
-option reverses, clamped, a little (a drive) or to the stop point before the bend (a turn),
-and the option is retried, at most ``retries`` times, before the run ends with the option's
-failure as its reason. Scripted options run where a learned one was asked for (no policy
-ships, or its initiation condition does not hold) count as *substitutes*.
+Each runs as the learned option when the registry holds one and its initiation condition
+holds, else as the scripted move. Scripted options run where a learned one was asked for (no
+policy ships, or its initiation condition does not hold) count as *substitutes*. A learned
+option that fails its termination check (stalls, times out, leaves the network, a wrong
+target) hands over, with ``fallback``, to the scripted move — a *fallback*, counted; a failed
+learned turn first backs up to the stop point before the bend and rolls for it, where the
+scripted turn starts. Otherwise — and for a jammed scripted option — the top level
+*recovers*: the ``back_up`` option reverses, clamped, a little (a drive) or to the stop point
+before the bend (a rotate or turn), and the option is retried, at most ``retries`` times,
+before the run ends with the option's failure as its reason.
+
+The learned share of a run (:attr:`HierarchyResult.learned_share`) is the part of the route
+whose last drive was a learned option's (:func:`last_drivers`), over the distance driven.
 
 Whenever a learned option ends, the scripted controller takes over its state (servo targets,
 apex modes), clamps both halves again and, if the option left the roll joint turned, aligns
@@ -33,7 +36,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -123,11 +126,13 @@ class HierarchyResult(RunResult):
 
     @property
     def learned_distance(self) -> float:
-        return float(sum(r.distance for r in self.log if r.option.endswith("(learned)")))
+        """Metres of the route last driven by a learned option (:func:`last_drivers`)."""
+        return float(sum(b - a for a, b, learned in last_drivers(self.log) if learned))
 
     @property
     def learned_share(self) -> float:
-        """The learned options' share of the distance driven (0 when none was driven)."""
+        """The learned options' share of the distance driven (0 when none was driven): clamp
+        drives, turns and the little a rotate moves along."""
         return min(1.0, self.learned_distance / self.distance) if self.distance > 0 else 0.0
 
     def to_dict(self) -> dict[str, Any]:
@@ -136,6 +141,21 @@ class HierarchyResult(RunResult):
                 "learned_distance": round(self.learned_distance, 3),
                 "learned_share": round(self.learned_share, 3),
                 "registry": self.registry, "log": [r.to_dict() for r in self.log]}
+
+
+def last_drivers(log: list[OptionRun]) -> list[tuple[float, float, bool]]:
+    """The stretches of route arclength the front tip advanced over, each with whether the
+    option that advanced over it *last* was learned: a stretch driven again after a back-up
+    (a failed turn, a retry) counts once, for whoever drove it in the end."""
+    pieces: list[tuple[float, float, bool]] = []
+    for r in log:
+        if r.distance <= 0.0:
+            continue
+        a, b = r.s_start, r.s_start + r.distance
+        kept = [(x, min(y, a), m) for x, y, m in pieces if x < a] + \
+               [(max(x, b), y, m) for x, y, m in pieces if y > b]
+        pieces = [p for p in kept if p[1] > p[0]] + [(a, b, r.option.endswith("(learned)"))]
+    return sorted(pieces)
 
 
 def subgoal_of(network: PipeNetwork, bend: Bend) -> Goal | None:
@@ -243,28 +263,37 @@ class TopLevel:
         if not outcome.ok:
             raise RunStopped(f"back_up {outcome.reason}")
 
+    def choose(self, name: str, situation: Situation,
+               prepare: Callable[[], Outcome] | None = None) -> tuple[Outcome, str, bool]:
+        """Run option ``name`` for ``situation``: the registry's choice when its initiation
+        condition holds, else the scripted move (a substitute); a learned one that fails hands
+        over to the scripted move when fallbacks are allowed (a fallback, after ``prepare()``
+        puts the robot where the scripted move starts). Returns the outcome, the label of the
+        option chosen first, and whether that option itself ended ok."""
+        option, scripted = self.registry[name], self.registry.fallback(name)
+        if not option.can_start(self.ctx, situation):
+            self.substitutes += option is not scripted
+            return self.invoke(scripted, situation), scripted.label, False
+        outcome = self.invoke(option, situation)
+        if not outcome.ok and option is not scripted and self.fallback_allowed:
+            self.fallbacks += 1
+            ready = prepare() if prepare is not None else Outcome(True, "ready")
+            return (self.invoke(scripted, situation, fallback=True) if ready.ok else ready,
+                    option.label, False)
+        return outcome, option.label, outcome.ok
+
     def drive(self, situation: Situation) -> None:
         """The ``clamp_drive`` option along a straight run: the scripted fallback when allowed,
         back-up/retry otherwise."""
         option = self.registry["clamp_drive"]
-        scripted = self.registry.fallback("clamp_drive")
         for attempt in range(self.retries + 1):
             if situation.s_goal - self.ctl.tip_s <= 0.005:
                 return  # nothing left of this run (the previous turn ended at the stop point)
-            label = scripted.label
-            if not option.can_start(self.ctx, situation):
-                self.substitutes += option is not scripted
-                outcome = self.invoke(scripted, situation)
-            else:
-                label = option.label
-                outcome = self.invoke(option, situation)
-                if not outcome.ok and option is not scripted and self.fallback_allowed:
-                    self.fallbacks += 1
-                    outcome = self.invoke(scripted, situation, fallback=True)
-                elif outcome.ok and situation.s_goal - self.ctl.tip_s > 0.005:
-                    # the learned drive stops short of an open end (end_slack): the rest, slowly
-                    self.substitutes += option is not scripted
-                    outcome = self.invoke(scripted, situation)
+            outcome, label, done = self.choose("clamp_drive", situation)
+            if done and situation.s_goal - self.ctl.tip_s > 0.005:
+                # the learned drive stops short of an open end (end_slack): the rest, slowly
+                self.substitutes += option is not self.registry.fallback("clamp_drive")
+                outcome = self.invoke(self.registry.fallback("clamp_drive"), situation)
             if outcome.ok:
                 return
             self.recover(max(self.ctl.tip_s - RETRY_BACK, situation.s_from), outcome, label,
@@ -272,23 +301,37 @@ class TopLevel:
 
     def turn(self, bend: Bend, stop: float, s_next: float, s_from: float) -> None:
         """``rotate`` (when the roll is off) and ``turn`` through ``bend``; a jammed turn backs
-        up to the stop point ``stop`` before the bend, rolls again and retries."""
+        up to the stop point ``stop`` before the bend, rolls again and retries. A failed
+        learned turn falls back to the scripted one from the stop point, rolled for the bend
+        (backing up and rolling by the scripted moves first)."""
         ctl = self.ctl
+
+        def rotate_situation() -> Situation:
+            return Situation("rotate", stop, s_from, bend, ctl.required_roll(bend))
+
+        def ready() -> Outcome:
+            if ctl.tip_s > stop + 0.005:
+                backed = self.invoke(self.back_up, Situation("back_up", stop))
+                if not backed.ok:
+                    return backed
+            rot = rotate_situation()
+            if ctl.roll_ok(float(rot.subgoal)):  # type: ignore[arg-type]
+                return Outcome(True, "ready")
+            return self.invoke(self.registry.fallback("rotate"), rot, fallback=True)
+
         for attempt in range(self.retries + 1):
-            rotate = self.registry["rotate"]
-            roll = ctl.required_roll(bend)
-            rot = Situation("rotate", stop, s_from, bend, roll)
-            if not ctl.roll_ok(roll) and rotate.can_start(self.ctx, rot):
-                outcome = self.invoke(rotate, rot)
+            rot = rotate_situation()
+            if not ctl.roll_ok(float(rot.subgoal)):  # type: ignore[arg-type]
+                outcome, label, _ = self.choose("rotate", rot)
                 if not outcome.ok:
-                    self.recover(min(stop, ctl.tip_s), outcome, rotate.label, attempt)
+                    self.recover(min(stop, ctl.tip_s), outcome, label, attempt)
                     continue
-            turn = self.registry["turn"]
-            outcome = self.invoke(turn, Situation("turn", s_next, s_from, bend,
-                                                  subgoal_of(ctl.world.network, bend)))
+            outcome, label, _ = self.choose(
+                "turn", Situation("turn", s_next, s_from, bend,
+                                  subgoal_of(ctl.world.network, bend)), ready)
             if outcome.ok:
                 return
-            self.recover(min(stop, ctl.tip_s), outcome, turn.label, attempt)
+            self.recover(min(stop, ctl.tip_s), outcome, label, attempt)
 
     def run(self) -> str:
         """Traverse the route; the reason it ended (``reached target`` on success)."""

@@ -292,18 +292,17 @@ class TraverseEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         return True
 
     def _timed(self, move: Any, label: str) -> bool:
-        """Run a scripted half-turn; False when it jammed (the episode goes on)."""
+        """Run a half-turn; False when it failed or jammed (the episode goes on)."""
         from piratenav.control import RunStopped
 
         try:
-            move()
+            return bool(move().ok)
         except RunStopped as stop:
             if stop.reason != "jammed":
                 raise
             self.top.ctl.wheels = np.zeros(6)
             self.top.ctl.watch(None)
             return False
-        return True
 
     def _turning(self) -> bool:
         """A bend is entered, the rear tip is not yet clear of it, and the front has room
