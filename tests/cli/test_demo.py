@@ -24,6 +24,8 @@ def test_demo_writes_its_outputs(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert summary["options"]["clamp_drive(learned)"]["steps"] > 0
     assert "turn(scripted)" in summary["options"] and summary["fallbacks"] == 0
     assert 0.0 < summary["learned_distance"] <= summary["distance"]
+    assert summary["learned_share"] == pytest.approx(
+        summary["learned_distance"] / summary["distance"], abs=2e-3)
     for name in ("network.json", "network.png", "graph.png", "network.stl", "summary.json"):
         assert (out / name).exists()
     detail = json.loads((out / "summary.json").read_text())
@@ -37,6 +39,7 @@ def test_demo_scripted_baseline_has_no_learned_option(tmp_path: Path,
                  "--no-video"]) == 0
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert summary["success"] is True and summary["learned_distance"] == 0.0
+    assert summary["learned_share"] == 0.0
     assert set(summary["option_choice"].values()) == {"clamp_drive(scripted)",
                                                       "rotate(scripted)", "turn(scripted)"}
     assert list(summary["options"]) == ["clamp_drive(scripted)"]

@@ -102,6 +102,7 @@ def run_demo(options: DemoOptions) -> DemoResult:
         "elements_visited": len(result.elements_visited),
         "options": result.options(), "fallbacks": result.fallbacks,
         "learned_distance": round(result.learned_distance, 3),
+        "learned_share": round(result.learned_share, 3),
         "option_choice": result.registry,
         "video": str(video) if options.video else None,
     }

@@ -465,6 +465,18 @@ class LearnedClampDrive(LearnedOption):
                               done=lambda: ctl.tip_s >= stop)
 
 
+#: How far (m) the front tip may be into a bend and the robot still count as before it (the
+#: scripted roll creeps forward a little).
+ENTRY_SLACK = 0.03
+
+
+def in_straight_before(ctl: ScriptedController, bend: Bend) -> bool:
+    """The whole robot in the straight run before ``bend``: the front tip at most
+    :data:`ENTRY_SLACK` into it, the rear tip past every bend before it."""
+    return ctl.tip_s <= bend.s_entry + ENTRY_SLACK and all(
+        ctl.rear_s >= b.s_exit for b in ctl.route.bends if b.s_entry < bend.s_entry)
+
+
 class LearnedRotate(LearnedOption):
     """The shipped rotate policy (Rotate-v0, §4.2, §6.5) rolling the robot to the subgoal.
 
@@ -490,9 +502,9 @@ class LearnedRotate(LearnedOption):
         self.timeout = sub.task.config.max_episode_seconds if timeout is None else timeout
 
     def can_start(self, ctx: OptionContext, situation: Situation) -> bool:
-        ctl, bend = ctx.ctl, situation.bend
-        return (situation.kind == "rotate" and bend is not None
-                and ctl.rear_s >= situation.s_from and ctl.tip_s <= bend.s_entry)
+        bend = situation.bend
+        return situation.kind == "rotate" and bend is not None \
+            and in_straight_before(ctx.ctl, bend)
 
     def run(self, ctx: OptionContext, situation: Situation) -> Outcome:
         from piratenav.envs.rotate import RotateTask
@@ -558,7 +570,7 @@ class LearnedTurn(LearnedOption):
             return False
         c = self.entering.task.config
         reach = c.lead_in * c.element_length
-        return (ctl.rear_s >= situation.s_from and 0.0 <= bend.s_entry - ctl.tip_s <= reach
+        return (in_straight_before(ctl, bend) and bend.s_entry - ctl.tip_s <= reach
                 and bend.exit in outlets(ctl.world.network, bend.element))
 
     def run(self, ctx: OptionContext, situation: Situation) -> Outcome:
