@@ -85,8 +85,10 @@ def test_the_registry_picks_the_learned_adapters_of_the_given_policies(
     c = turn.entering.task.config
     assert (c.action_space, c.forced_clamp, c.tee_orientation) == ("12", False, "random")
     assert turn.entering.task.action_space.shape == (12,)
-    assert registry["rotate"].subs["rotate"].task.config.success_halves == "both"  # type: ignore[attr-defined]
-    for sub in (*turn.subs.values(), *registry["rotate"].subs.values()):  # type: ignore[attr-defined]
+    rotate = registry["rotate"]
+    assert isinstance(rotate, LearnedRotate)
+    assert rotate.sub.task.config.success_halves == "both"
+    for sub in (*turn.subs.values(), rotate.sub):
         assert sub.model.observation_space["state"].shape == \
             sub.task.observation_space["state"].shape
         assert sub.deterministic  # the new options deploy their mean action

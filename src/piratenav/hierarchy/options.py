@@ -511,7 +511,8 @@ class LearnedRotate(LearnedOption):
 
         assert situation.bend is not None
         sub = situation.subgoal
-        roll = ctx.ctl.required_roll(situation.bend) if sub is None else float(sub)  # type: ignore[arg-type]
+        roll = (ctx.ctl.required_roll(situation.bend) if sub is None
+                else float(sub))  # type: ignore[arg-type]
         task = self.sub.task
 
         def closer(reading: SensorReading) -> float:
