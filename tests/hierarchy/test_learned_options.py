@@ -207,3 +207,21 @@ def test_the_learned_share_counts_the_route_a_learned_option_drove_last() -> Non
                              log=log, fallbacks=1, registry={}, why={})
     assert result.learned_distance == pytest.approx(1.5)  # the plain sum would say 1.81
     assert result.to_dict()["learned_share"] == pytest.approx(0.75)
+
+
+def test_the_learned_top_levels_env_runs_the_learned_halves_apart(registry: Registry) -> None:
+    from piratenav.hierarchy.traverse_env import TraverseEnv
+
+    env = TraverseEnv(segments=1, options="learned")
+    env.registry = registry
+    net = preset("tee-horizontal", lead_out=2)
+    obs, _ = env.reset(seed=0, options={"network": net, "run_seed": 0})
+    bend = env._bends[0]
+    goal = subgoal_of(net, bend)
+    slot = goal if isinstance(goal, int) else (6 if goal == "left" else 7)
+    env.step(np.array([0, 0]))  # drive to the stop point before the tee
+    ticks = env.top.ctl.ticks
+    obs, _, terminated, _, info = env.step(np.array([2, slot]))
+    # the untrained enter-turn stalls: the step ran it and reports the failure
+    assert not terminated and info["option"] == "enter_turn"
+    assert env.top.ctl.ticks > ticks and obs["state"][-1] == 0.0
