@@ -110,7 +110,7 @@ def cmd_demos(agent: str, args: argparse.Namespace) -> dict[str, Any]:
 
     r = _recipe(agent)
     t0 = time.monotonic()
-    result = record_demos(agent, r["demos"], demos_dir(agent, args), seed=args.demo_seed,
+    result = record_demos(agent, args.demo_episodes or r["demos"], demos_dir(agent, args), seed=args.demo_seed,
                           max_attempts=r.get("demo_attempts"), env_overrides=dict(r["env"]))
     out = {k: v for k, v in result.items() if k != "episodes"}
     out["recorded"] = len(result["episodes"])
@@ -210,6 +210,8 @@ def cmd_ship(agent: str, args: argparse.Namespace) -> dict[str, Any]:
     card = {
         "agent": agent,
         "env_id": config.env_id,
+        # picked and judged on its mean action: the top level deploys it so
+        "deploy": "mean",
         "recipe": _recipe(agent),
         "config": config.model_dump(mode="json"),
         "flat_config": config.flat(),
@@ -354,6 +356,8 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=200)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--train-seed", type=int, default=0)
+    parser.add_argument("--demo-episodes", type=int,
+                        help="demos: record this many (default: the recipe's)")
     parser.add_argument("--demo-seed", type=int, default=0)
     args = parser.parse_args()
     fn = {"demos": cmd_demos, "train": cmd_train, "select": cmd_select, "ship": cmd_ship,
