@@ -28,7 +28,14 @@ from pydantic import Field, model_validator
 from piratenav.envs.base import Episode, PirateEnv
 from piratenav.envs.common import ReachTask, bend_spec, check_static, scenario_bend, static_spec
 from piratenav.envs.config import DriveActionSpace, DriveConfig, check_span
-from piratenav.envs.scenarios import BendKind, NetworkSpec, PathStart, travel_in, turn_path
+from piratenav.envs.scenarios import (
+    BendKind,
+    NetworkSpec,
+    PathStart,
+    bend_configuration,
+    travel_in,
+    turn_path,
+)
 from piratenav.pipes.elements import TeeOrientation
 from piratenav.pipes.goals import outlets
 from piratenav.pipes.network import PipeNetwork
@@ -137,4 +144,5 @@ class BackTurnEnv(PirateEnv[BackTurnConfig]):
         start = PathStart(bend, port, tip, path.radius)
         kind = network.elements[bend].kind
         return Episode(start, self.task.goal_for(network, bend, port),
-                       {"bend": bend, "exit_port": port, "bend_kind": kind})
+                       {"bend": bend, "exit_port": port, "bend_kind": kind},
+                       bend_configuration(network, bend, port))

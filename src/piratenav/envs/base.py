@@ -19,7 +19,8 @@ machinery so a frozen sub-policy can act on another running simulation (as the o
 ``np_random``, builds (or reuses) the world, applies the domain randomisation, places the robot
 and attaches the task; each step applies the action, steps the physics ``substeps`` times, reads
 the sensors and evaluates. The reward is the sum of the task's terms; ``info`` carries each as
-``reward_<name>``.
+``reward_<name>``, and the episode's scenario: ``start`` (the start pipe's direction), ``wide``,
+``reducer`` and ``configuration`` (:func:`configuration_text`: what results are split by).
 """
 
 from __future__ import annotations
@@ -44,6 +45,7 @@ from piratenav.envs.scenarios import (
     StraightStart,
     apply_start,
     build_network,
+    start_direction,
 )
 from piratenav.errors import InputError
 from piratenav.pipes.network import PipeNetwork
@@ -342,6 +344,15 @@ class Episode:
     start: StraightStart | PathStart
     goal: Any
     info: dict[str, Any] = field(default_factory=dict)
+    #: What the task's results are split by (Table 6.4 style), beside the start pipe's direction,
+    #: width and reducer: e.g. ``{"bend": "tee-transversal", "outlet": "up", "goal": "left"}``.
+    configuration: dict[str, str] = field(default_factory=dict)
+
+
+def configuration_text(configuration: dict[str, str]) -> str:
+    """``info["configuration"]``: ``key=value`` words (``bend=tee-transversal outlet=up
+    goal=left``)."""
+    return " ".join(f"{k}={v}" for k, v in configuration.items())
 
 
 class PirateEnv(gym.Env[dict[str, np.ndarray], np.ndarray], Generic[CfgT]):
@@ -376,6 +387,7 @@ class PirateEnv(gym.Env[dict[str, np.ndarray], np.ndarray], Generic[CfgT]):
         self._steps = 0
         self._episode: Episode | None = None
         self._dr: dict[str, float] = {}
+        self._scenario: dict[str, Any] = {}
 
     # ---- what a task env provides -----------------------------------------------------------
     def sample_spec(self, rng: np.random.Generator) -> NetworkSpec:
@@ -444,6 +456,9 @@ class PirateEnv(gym.Env[dict[str, np.ndarray], np.ndarray], Generic[CfgT]):
         cam.config = replace(cam.config, noise_std=noise)
         cam.rng = camera_rng
         self._episode = self.sample_episode(slot.network, spec, rng)
+        self._scenario = {"start": start_direction(slot.network), "wide": spec.wide,
+                          "reducer": spec.reducer,
+                          "configuration": configuration_text(self._episode.configuration)}
         self._dr = _randomize(slot, self.config, rng) if self.config.randomize else {}
         apply_start(slot.world, self._episode.start)
         slot.sensors.reset()
@@ -483,6 +498,7 @@ class PirateEnv(gym.Env[dict[str, np.ndarray], np.ndarray], Generic[CfgT]):
             "steps": self._steps,
         })
         info.update(ev.extra if ev is not None else self.task.measures(r))
+        info.update(self._scenario)
         info.update(self._episode.info)
         info.update(self._dr)
         return info

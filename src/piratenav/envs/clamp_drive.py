@@ -109,4 +109,4 @@ class ClampDriveEnv(PirateEnv[ClampDriveConfig]):
                        rng: np.random.Generator) -> Episode:
         roll = float(rng.uniform(-np.pi, np.pi))
         return Episode(StraightStart(None, 0.0, roll), ClampDriveTask.goal_for(network),
-                       {"reducer": spec.reducer, "wide": spec.wide, "segment": spec.lead_in})
+                       {"segment": spec.lead_in})

@@ -58,6 +58,7 @@ from piratenav.envs.scenarios import (
     NetworkSpec,
     PathStart,
     StraightStart,
+    bend_configuration,
     binary_label,
     direction_of,
     junction,
@@ -72,6 +73,7 @@ from piratenav.pipes.goals import (
     BINARY_OBSERVATION,
     BINARY_OBSERVATION_INDEX,
     DIRECTION_EULER,
+    DIRECTION_LABELS,
     Goal,
     outlets,
     resolve_goal,
@@ -323,7 +325,19 @@ class EnterTurnEnv(PirateEnv[EnterTurnConfig]):
             start = StraightStart(None, 0.0, roll)
         kind = network.elements[bend].kind
         return Episode(start, goal, {"bend": bend, "target_port": port, "bend_kind": kind,
-                                     "goal_binary": goal.binary, "goal_direction": goal.direction})
+                                     "goal_binary": goal.binary, "goal_direction": goal.direction},
+                       self.configuration(network, goal))
+
+    def configuration(self, network: PipeNetwork, goal: TurnGoal) -> dict[str, str]:
+        """The bend and its target outlet (:func:`bend_configuration`) and the goal as the
+        policy sees it: ``left``/``right`` (binary goals) or the Table 4.1 direction's name
+        (``+z``, directional); none for the ``none`` and ``position`` goals."""
+        out = bend_configuration(network, goal.bend, goal.port)
+        if self.config.goal in ("binary", "binary-index"):
+            out["goal"] = goal.binary
+        elif self.config.goal == "directional":
+            out["goal"] = DIRECTION_LABELS[goal.direction]
+        return out
 
     @property
     def world_robot(self) -> RobotConfig:

@@ -33,7 +33,7 @@ from piratenav.envs.base import Episode, Evaluation, PirateEnv, StateField, Task
 from piratenav.envs.config import EnvConfig
 from piratenav.envs.back_turn import exit_port
 from piratenav.envs.common import HeldSuccess, bend_spec, clamped_halves, scenario_bend
-from piratenav.envs.scenarios import NetworkSpec, StraightStart, turn_roll
+from piratenav.envs.scenarios import NetworkSpec, StraightStart, bend_configuration, turn_roll
 from piratenav.pipes.network import PipeNetwork
 from piratenav.pipes.route import roll_angle
 from piratenav.robot import names as N
@@ -164,4 +164,7 @@ class RotateEnv(PirateEnv[RotateConfig]):
         # the roll joint 0.4 m in: the rear tip ~0.15 m inside the start port, the front short of
         # the bend
         start = StraightStart(2, START_S, rewards.wrap_angle(goal + delta))
-        return Episode(start, RotateTask.goal_for(goal), {"bend": bend, "goal_roll": goal})
+        # the outlet decides the goal only with goal_mode="bend"
+        outlet = port if c.goal_mode == "bend" else None
+        return Episode(start, RotateTask.goal_for(goal), {"bend": bend, "goal_roll": goal},
+                       bend_configuration(network, bend, outlet))

@@ -179,6 +179,32 @@ def binary_label(network: PipeNetwork, bend: int, port: int) -> BinaryGoal:
     return "left"
 
 
+def heading(vector: np.ndarray) -> Literal["up", "down", "sideways"]:
+    """Whether a direction points up, down or sideways (within 60° of the vertical: up/down)."""
+    z = float(vector[2])
+    return "up" if z > 0.5 else "down" if z < -0.5 else "sideways"
+
+
+def start_direction(network: PipeNetwork) -> Direction:
+    """§5.3's start pipe direction of ``network``: ``horizontal``, ``up`` or ``down`` (the
+    direction of travel out of its start port)."""
+    h = heading(-np.asarray(network.start_port.dir, float))
+    return "horizontal" if h == "sideways" else h
+
+
+def bend_configuration(network: PipeNetwork, bend: int, port: int | None = None
+                       ) -> dict[str, str]:
+    """The configuration of ``bend`` that the thesis splits its turn results by (§6.3, Table
+    6.4): ``bend`` — ``corner``, ``tee-transversal`` (entered from the side arm) or
+    ``tee-longitudinal``; with an outlet ``port``, ``outlet`` — where it leads: ``up``,
+    ``down`` or ``sideways``."""
+    e = network.elements[bend]
+    out = {"bend": "corner" if e.kind == "corner" else f"tee-{e.orientation}"}
+    if port is not None:
+        out["outlet"] = heading(e.ports[port].dir)
+    return out
+
+
 def direction_of(vector: np.ndarray) -> int:
     """Table 4.1 value of the axis direction nearest ``vector``."""
     return max(DIRECTIONS, key=lambda k: float(np.dot(DIRECTIONS[k], vector)))

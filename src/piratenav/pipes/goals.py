@@ -36,6 +36,8 @@ DIRECTION_EULER: dict[int, tuple[float, float, float]] = {
     3: (-np.pi / 2, 0.0, 0.0), 4: (0.0, 0.0, 0.0), 5: (np.pi, 0.0, 0.0),
 }
 DIRECTION_NAMES: dict[str, int] = {"+x": 0, "-x": 1, "-y": 2, "+y": 3, "+z": 4, "-z": 5}
+#: Table 4.1 value -> its direction's name.
+DIRECTION_LABELS: dict[int, str] = {v: k for k, v in DIRECTION_NAMES.items()}
 #: §4.3.3: observation of the binary goal: −π/2 left, +π/2 right (alternatively 1 and 2).
 BINARY_OBSERVATION = {"left": -np.pi / 2, "right": np.pi / 2}
 BINARY_OBSERVATION_INDEX = {"left": 1.0, "right": 2.0}

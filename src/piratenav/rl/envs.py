@@ -16,7 +16,6 @@ from __future__ import annotations
 from typing import Any, Callable
 
 import gymnasium as gym
-import numpy as np
 
 import piratenav  # noqa: F401  (registers the env ids)
 
@@ -26,7 +25,7 @@ MAX_RESUMES = 4096
 
 #: The keys of the final ``info`` kept per episode (where the task has them).
 EPISODE_KEYS = ("success", "wrong_target", "distance", "exploration", "failure", "reducer",
-                "wide", "start", "episode_seed")
+                "wide", "start", "configuration", "episode_seed")
 
 
 def train_seed(run_seed: int, resume: int, env_index: int, k: int) -> int:
@@ -50,10 +49,9 @@ def is_eval_seed(value: int) -> bool:
 
 def start_direction(env: gym.Env[Any, Any]) -> str:
     """``horizontal``, ``up`` or ``down``: the direction of travel out of the start port."""
-    network = env.unwrapped.network  # type: ignore[attr-defined]
-    travel = -np.asarray(network.start_port.dir, float)
-    z = float(travel[2])
-    return "up" if z > 0.5 else "down" if z < -0.5 else "horizontal"
+    from piratenav.envs.scenarios import start_direction as of_network
+
+    return of_network(env.unwrapped.network)  # type: ignore[attr-defined]
 
 
 class SeededEpisodes(gym.Wrapper[Any, Any, Any, Any]):

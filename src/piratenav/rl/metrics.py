@@ -7,7 +7,10 @@
 * distance travelled, through an average filter of 20 samples (fig. 6.6b),
 * exploration percentage (§5.1.4).
 
-A training run logs one row per finished episode to ``episodes.csv`` (:data:`COLUMNS`).
+A training run logs one row per finished episode to ``episodes.csv`` (:data:`COLUMNS`). Success is
+also split by configuration (:func:`groups`, Table 6.4 style): the start pipe's direction, its
+width, the reducer, and the env's ``configuration`` words (the bend kind, where the target outlet
+leads, the goal).
 """
 
 from __future__ import annotations
@@ -22,7 +25,9 @@ import numpy as np
 
 COLUMNS = ("episode", "timestep", "iteration", "wall_time", "reward", "length", "success",
            "wrong_target", "distance", "exploration", "failure", "reducer", "wide", "start",
-           "episode_seed")
+           "configuration", "episode_seed")
+#: Columns a log written before them lacks, and what such a row reads as.
+_ADDED = {"configuration": ""}
 _INT = {"episode", "timestep", "iteration", "length", "episode_seed"}
 _BOOL = {"success", "wrong_target", "reducer", "wide"}
 _FLOAT = {"wall_time", "reward", "distance", "exploration"}
@@ -38,6 +43,7 @@ def episode_row(info: dict[str, Any], **extra: Any) -> dict[str, Any]:
     row["exploration"] = float(info.get("exploration", math.nan))
     row["failure"] = str(info.get("failure", "") or "")
     row["start"] = str(info.get("start", ""))
+    row["configuration"] = str(info.get("configuration", ""))
     row["episode_seed"] = int(info.get("episode_seed", -1))
     row.update(extra)
     return row
@@ -47,7 +53,9 @@ def _parse(row: dict[str, str]) -> dict[str, Any] | None:
     out: dict[str, Any] = {}
     try:
         for key in COLUMNS:
-            value = row[key]
+            value = row[key] if key in row or key not in _ADDED else _ADDED[key]
+            if value is None:
+                return None
             if key in _INT:
                 out[key] = int(value)
             elif key in _BOOL:
@@ -132,14 +140,23 @@ def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
     return out
 
 
+def groups(row: dict[str, Any]) -> list[str]:
+    """The configuration groups an episode row (or final ``info``) belongs to: ``start=…``,
+    ``wide`` or ``nominal``, ``reducer`` (when it had one), and each ``key=value`` word of its
+    ``configuration`` (``bend=tee-longitudinal``, ``outlet=up``, ``goal=left``, …)."""
+    out = [f"start={row['start']}"] if row.get("start") else []
+    out.append("wide" if row.get("wide") else "nominal")
+    if row.get("reducer"):
+        out.append("reducer")
+    return out + str(row.get("configuration") or "").split()
+
+
 def breakdown(rows: Sequence[dict[str, Any]]) -> dict[str, dict[str, Any]]:
-    """Success rate per condition: start direction, wide start pipe, reducer."""
-    groups: dict[str, list[dict[str, Any]]] = {}
+    """Success (and wrong-target) rate per configuration group (:func:`groups`)."""
+    found: dict[str, list[dict[str, Any]]] = {}
     for r in rows:
-        if r.get("start"):
-            groups.setdefault(f"start={r['start']}", []).append(r)
-        groups.setdefault("wide" if r.get("wide") else "nominal", []).append(r)
-        if r.get("reducer"):
-            groups.setdefault("reducer", []).append(r)
-    return {k: {"episodes": len(v), "success_rate": sum(bool(r["success"]) for r in v) / len(v)}
-            for k, v in sorted(groups.items())}
+        for g in groups(r):
+            found.setdefault(g, []).append(r)
+    return {k: {"episodes": len(v), "success_rate": sum(bool(r["success"]) for r in v) / len(v),
+                "wrong_target_rate": sum(bool(r["wrong_target"]) for r in v) / len(v)}
+            for k, v in sorted(found.items())}
