@@ -19,8 +19,10 @@ randomisation on:
 Each episode runs under ``success_rule="held"`` (the default: the state the next option starts
 from); the thesis's definition is read from the same episode's ``info["success_thesis"]``, which
 is what a ``success_rule="thesis"`` run with the same actions would score (it ends no later).
-Success is reported overall and per configuration (start direction, wide start pipe, reducer,
-corner / tee orientation). Writes ``OUT.json`` and ``OUT.md``.
+Success is reported overall and per configuration, in the groups ``piratenav eval`` splits a
+policy's success by (:func:`piratenav.rl.metrics.groups`: start direction, wide start pipe,
+reducer, the bend kind, where the target outlet leads, the goal), so that
+:mod:`piratenav.rl.baselines` sets them beside it. Writes ``OUT.json`` and ``OUT.md``.
 """
 
 from __future__ import annotations
@@ -47,7 +49,8 @@ from piratenav.errors import InputError
 from piratenav.io import atomic_write_text
 from piratenav.robot import names as N
 from piratenav.robot.model import RobotConfig, clamp_targets
-from piratenav.rl.envs import eval_seed, start_direction
+from piratenav.rl.envs import eval_seed
+from piratenav.rl.metrics import groups as configuration_groups
 from piratenav.tasks import AGENTS, TaskSpec, agent_task
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -110,25 +113,13 @@ def constants(env: PirateEnv) -> dict[str, np.ndarray]:
 # ---- episodes ------------------------------------------------------------------------------
 
 
-def configuration(env: PirateEnv, info: dict[str, Any]) -> list[str]:
-    """The configuration groups an episode belongs to (Table 6.4 style), from its reset
-    ``info`` and network."""
-    groups = [f"start {start_direction(env)}"]
-    if "wide" in info:
-        groups.append("wide" if info["wide"] else "nominal")
-    if "reducer" in info:
-        groups.append("reducer" if info["reducer"] else "no reducer")
-    if "bend" in info:
-        e = env.network.elements[int(info["bend"])]
-        groups.append(e.kind if e.kind != "tee" else f"tee {e.orientation}")
-    return groups
-
-
 def record(env: PirateEnv, reset_info: dict[str, Any], success: bool, wrong: bool,
            failure: str, sim_time: float) -> dict[str, Any]:
+    """An episode's outcome and its configuration groups (the evaluation's,
+    :func:`piratenav.rl.metrics.groups`, from the env's reset ``info``)."""
     return {"success": bool(success), "success_thesis": bool(env.task.outcome.thesis),
             "wrong_target": bool(wrong), "failure": failure, "sim_time": round(sim_time, 2),
-            "groups": configuration(env, reset_info)}
+            "groups": configuration_groups(reset_info)}
 
 
 def policy_episode(env: PirateEnv, seed: int, act: Act, reset: Callable[[], None] | None = None

@@ -110,6 +110,7 @@ def _cmd_demos(args: argparse.Namespace) -> int:
 
 
 def _cmd_eval(args: argparse.Namespace) -> int:
+    from piratenav.rl.baselines import beside_table, task_baselines
     from piratenav.rl.evaluate import evaluate
 
     env_overrides = assignments(args.set, prefix="env.", command="eval")
@@ -117,11 +118,13 @@ def _cmd_eval(args: argparse.Namespace) -> int:
                       deterministic=args.deterministic, env_overrides=env_overrides,
                       log=None if args.json else print, onnx=args.onnx,
                       workers=args.workers, address=args.address)
+    result["baselines"] = task_baselines(result["agent"], result["success_rule"])
     print_result(args.json, result,
                  f"{result['agent']}: success {100 * result['success_rate']:.1f}% of "
                  f"{result['episodes']} episodes, wrong target "
                  f"{100 * result['wrong_target_rate']:.1f}%, mean reward "
-                 f"{result['mean_reward']:.1f}, mean distance {result['mean_distance']:.2f} m")
+                 f"{result['mean_reward']:.1f}, mean distance {result['mean_distance']:.2f} m\n"
+                 + beside_table(result, result["baselines"]))
     return 0
 
 

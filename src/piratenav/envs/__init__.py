@@ -40,7 +40,9 @@ bounds ±2); Rotate ``goal_roll`` (1, rad, [−π, π]).
 the robot clamped; ``thesis``, the thesis's instant), ``success_thesis`` (the thesis's success was
 met), ``wrong_target``, ``distance`` (m travelled by the front tip along the pipe),
 ``element`` (index of the element the front tip is in), ``exploration`` (% of the network's
-elements visited, §5.1.4), ``failure``, ``roll``, ``sim_time``, ``steps`` and the task's measures.
+elements visited, §5.1.4), ``failure``, ``roll``, ``sim_time``, ``steps``, the task's measures
+and the episode's scenario: ``start``, ``wide``, ``reducer`` and ``configuration`` (what results
+are split by: the bend kind, where the target outlet leads, the goal).
 See ``src/piratenav/envs/README.md`` for actions, rewards, scenarios and options.
 
 Each task is also usable on its own running simulation — :class:`Task` ``attach`` / ``observe``

@@ -67,7 +67,8 @@ class PPOConfig(FrozenModel):
 
     learning_rate: float = Field(default=5e-5, gt=0.0, le=1e-2)
     gamma: float = Field(default=0.99, ge=0.0, le=1.0)
-    #: Table 5.1 searches λ in [0.7, 1.2]; above 1 the GAE weights grow with the horizon.
+    #: Table 5.1 searches λ in [0.7, 1.2]; above 1 the GAE weights grow with the horizon, so SB3
+    #: is given :func:`sb3_gae_lambda` of it.
     gae_lambda: float = Field(default=0.95, ge=0.0, le=1.2)
     clip_range: float = Field(default=0.2, gt=0.0, le=1.0)
     ent_coef: float = Field(default=0.01, ge=0.0, le=1.0)
@@ -137,10 +138,10 @@ class BCConfig(FrozenModel):
 
 # ----------------------------------------------------------------------------- PBT search space
 
-#: Largest λ SB3's GAE is given: Table 5.1 searches λ in [0.7, 1.2], the trainer of a trial gets
-#: ``min(λ, 1)`` (GAE with γλ > 1 weights far TD errors more than near ones and its advantages
-#: grow with the horizon; SB3 assumes λ ∈ [0, 1] and has no guard). A searched λ itself may not
-#: exceed ``ppo.gae_lambda``'s own bound, 1.2.
+#: Largest λ SB3's GAE is given (:func:`sb3_gae_lambda`): Table 5.1 searches λ in [0.7, 1.2] and
+#: Table 6.1 trains with 1.1 and 1.14, but GAE with γλ > 1 weights far TD errors more than near
+#: ones and its advantages grow with the horizon; SB3 assumes λ ∈ [0, 1] and has no guard. A
+#: configured or searched λ itself may not exceed ``ppo.gae_lambda``'s own bound, 1.2.
 SB3_MAX_LAMBDA = 1.0
 #: ``--set tune.space.KEY=off`` (or ``null``) stops searching KEY.
 SPACE_OFF = ("off", "none", "null", "fixed")
@@ -150,11 +151,24 @@ SEARCHABLE = ("learning_rate", "gamma", "gae_lambda", "clip_range", "ent_coef", 
               "max_grad_norm", "n_steps", "batch_size", "n_epochs", "target_kl")
 
 
+def sb3_gae_lambda(gae_lambda: float) -> float:
+    """The GAE λ SB3 is given for a configured ``ppo.gae_lambda`` (§5.4, Table 6.1): clipped to
+    :data:`SB3_MAX_LAMBDA`. The one place that decides it, for ``piratenav train`` and for every
+    tuning trial alike (both build SB3's arguments with
+    :func:`piratenav.rl.train.hyperparameters`)."""
+    return min(float(gae_lambda), SB3_MAX_LAMBDA)
+
+
+def gae_lambda_report(config: RunConfig) -> dict[str, float]:
+    """``{"configured": ppo.gae_lambda, "sb3": what SB3 is given}`` of ``config``."""
+    return {"configured": config.ppo.gae_lambda, "sb3": sb3_gae_lambda(config.ppo.gae_lambda)}
+
+
 def sb3_value(key: str, value: Any) -> Any:
-    """The value the trainer is given for a searched ``value`` of ``key`` (λ clipped to
-    :data:`SB3_MAX_LAMBDA`; everything else as searched)."""
+    """The value SB3 is given for a configured or searched ``value`` of ``key``
+    (:func:`sb3_gae_lambda` for λ; everything else as it is)."""
     if key == "ppo.gae_lambda":
-        return min(float(value), SB3_MAX_LAMBDA)
+        return sb3_gae_lambda(value)
     return value
 
 

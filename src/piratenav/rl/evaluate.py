@@ -328,6 +328,7 @@ def evaluate(agent: str, policy: str | Path | None = None, episodes: int = 200, 
                   seed, deterministic, onnx is not None)
     # a bad model, env option or state shape: one line here, before any worker starts
     env, _, _ = _WORKER_CACHE[job.token] = _build(job)
+    success_rule = str(env.unwrapped.config.success_rule)
     t0 = time.monotonic()
     rows = run_job(job, episodes, workers, address, log)
     env.close()
@@ -335,7 +336,8 @@ def evaluate(agent: str, policy: str | Path | None = None, episodes: int = 200, 
     result: dict[str, Any] = {"agent": agent, "policy": str(path), **summarise(rows),
                               "breakdown": breakdown(rows), "seed": seed,
                               "episode_seeds": f"2*(({seed}<<32)|k)+1, k=0..{episodes - 1}",
-                              "deterministic": deterministic, "env": env_kwargs,
+                              "deterministic": deterministic, "success_rule": success_rule,
+                              "env": env_kwargs,
                               "workers": workers if address is None else f"ray:{address}",
                               "wall_time": round(time.monotonic() - t0, 1)}
     if onnx is not None:

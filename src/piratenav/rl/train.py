@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import csv
 import json
+import logging
 import os
 import platform
 import shutil
@@ -30,7 +31,13 @@ from typing import TYPE_CHECKING, Any
 
 from piratenav.errors import InputError
 from piratenav.io import atomic_write_text
-from piratenav.rl.config import RunConfig, load_config
+from piratenav.rl.config import (
+    SB3_MAX_LAMBDA,
+    RunConfig,
+    gae_lambda_report,
+    load_config,
+    sb3_gae_lambda,
+)
 from piratenav.rl.metrics import COLUMNS, episode_row, format_row, read_episodes, summarise
 
 # Idle OpenMP threads sleep instead of spinning: a spinning pool on shared or busy cores stalls at
@@ -41,6 +48,7 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 if TYPE_CHECKING:
     from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 
+LOG = logging.getLogger("piratenav.rl")
 CONFIG = "config.json"
 EPISODES = "episodes.csv"
 CHECKPOINTS = "checkpoints"
@@ -89,11 +97,16 @@ def hyperparameters(config: RunConfig) -> dict[str, Any]:
     ``custom_objects`` of ``load``, a saved model, so a restored model runs under *these* values).
 
     ``log_std_init`` is not among them: it belongs to the policy (see
-    :func:`piratenav.rl.policies.policy_spec`).
+    :func:`piratenav.rl.policies.policy_spec`). λ is :func:`~piratenav.rl.config.sb3_gae_lambda`
+    of the configured one; one log line says so when that clips it.
     """
     p = config.ppo
+    gae_lambda = sb3_gae_lambda(p.gae_lambda)
+    if gae_lambda != p.gae_lambda:
+        LOG.warning("ppo.gae_lambda=%g: SB3 is given %g (its GAE assumes lambda <= %g)",
+                    p.gae_lambda, gae_lambda, SB3_MAX_LAMBDA)
     return {"learning_rate": p.learning_rate, "n_steps": p.n_steps, "batch_size": p.batch_size,
-            "n_epochs": p.n_epochs, "gamma": p.gamma, "gae_lambda": p.gae_lambda,
+            "n_epochs": p.n_epochs, "gamma": p.gamma, "gae_lambda": gae_lambda,
             "clip_range": p.clip_range, "ent_coef": p.ent_coef, "vf_coef": p.vf_coef,
             "max_grad_norm": p.max_grad_norm, "target_kl": p.target_kl}
 
@@ -376,6 +389,6 @@ def train(config: RunConfig | None, run_dir: str | Path, resume: bool = False,
     summary = {"agent": config.agent, "timesteps": int(model.num_timesteps),
                "wall_time": round(wall, 1), "stopped_early": callback.stopped,
                "sessions": int(state["resume"]) + 1, "machine": state.get("machine", machine()),
-               "training": summarise(rows)}
+               "gae_lambda": gae_lambda_report(config), "training": summarise(rows)}
     atomic_write_text(run_dir / "summary.json", json.dumps(summary, indent=1) + "\n")
     return TrainResult(run_dir, int(model.num_timesteps), wall, len(rows), callback.stopped, summary)

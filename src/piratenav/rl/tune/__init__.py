@@ -9,7 +9,8 @@ best quarter, which are then perturbed (:mod:`~piratenav.rl.tune.run`).
 
 The search space is the agent config's ``tune.space``, Table 5.1 by default
 (:mod:`~piratenav.rl.tune.space`). λ is searched over Table 5.1's [0.7, 1.2], but SB3 is given
-``min(λ, 1)`` (:func:`~piratenav.rl.config.sb3_value`); both values are in every result row.
+``min(λ, 1)`` (:func:`~piratenav.rl.config.sb3_gae_lambda`, as in ``piratenav train``); both
+values are in every result row.
 
 The modules, in the order data flows:
 

@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from piratenav.errors import InputError
-from piratenav.rl.config import SB3_MAX_LAMBDA, make_config, sb3_value
+from piratenav.rl.config import SB3_MAX_LAMBDA, gae_lambda_report, make_config, sb3_value
 from piratenav.rl.tune.figure import plot_pbt
 from piratenav.rl.tune.settings import (
     HISTORY_FILE,
@@ -89,6 +89,9 @@ def trial_timelines(rows: list[dict[str, Any]], space_keys: Sequence[str]
             for k in space_keys:
                 row[k] = r.get(k)
                 row[f"sb3.{k.split('.', 1)[1]}"] = r.get(f"sb3.{k.split('.', 1)[1]}")
+            for k in ("ppo.gae_lambda", "sb3.gae_lambda"):  # searched or not
+                if k in r:
+                    row[k] = r[k]
             row["time_total_s"] = r.get("time_total_s")
             keep[int(r[TIME_ATTR])] = row
         by_trial[tid] = keep
@@ -184,12 +187,13 @@ def collect(settings: TuneSettings, extra: dict[str, Any] | None = None
         encoding="utf-8")
     (out / "perturbations.json").write_text(json.dumps(events, indent=1) + "\n", encoding="utf-8")
     best = pick_best(timelines, keys, settings.perturbation_interval)
-    # the run's config with the best values as SB3 got them (its tune group: the space searched);
-    # the trial's own seed is not a hyperparameter: the trainer's default stays
-    config = make_config(settings.agent, dict(best["applied"]), base=settings.search_config())
+    # the run's config with the best values as searched (its tune group: the space searched):
+    # the trainer gives SB3 what the trial's trainer gave it; the trial's own seed is not a
+    # hyperparameter: the trainer's default stays
+    config = make_config(settings.agent, dict(best["searched"]), base=settings.search_config())
     (out / "best_config.json").write_text(config.to_json() + "\n", encoding="utf-8")
     sets = {**{k: v for k, v in settings.overrides.items() if not k.startswith("tune.")},
-            **best["applied"]}
+            **best["searched"]}
     if settings.config is not None:  # a --config base: the file says it all
         command = f"piratenav train --config {shlex.quote(str(out / 'best_config.json'))}"
     else:
@@ -198,8 +202,9 @@ def collect(settings: TuneSettings, extra: dict[str, Any] | None = None
                                    f"{k}={json.dumps(v, separators=(',', ':'))}")
             for k, v in sets.items())
     best = {**best, "config": str(out / "best_config.json"), "train_command": command,
-            "lambda_note": f"ppo.gae_lambda searched in Table 5.1's range, given to SB3 as "
-                           f"min(lambda, {SB3_MAX_LAMBDA:g})"}
+            "gae_lambda": gae_lambda_report(config),
+            "lambda_note": f"ppo.gae_lambda as configured or searched (Table 5.1's range); SB3 "
+                           f"is given min(lambda, {SB3_MAX_LAMBDA:g}), in tuning and in training"}
     (out / "best.json").write_text(json.dumps(best, indent=1) + "\n", encoding="utf-8")
     plot_pbt(timelines, events, out / "pbt.png", settings)
     from piratenav.rl.train import machine

@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from piratenav.errors import InputError
-from piratenav.rl.config import AGENTS, RunConfig, SearchParam, TuneConfig, make_config, sb3_value
+from piratenav.rl.config import AGENTS, RunConfig, SearchParam, TuneConfig, make_config
 from piratenav.rl.tune.space import search_config, search_space
 
 #: The metric PBT compares (§5.4, §6.1): the mean reward per episode as Ray RLlib — which the
@@ -186,8 +186,10 @@ def trial_run_config(agent: str, overrides: dict[str, Any], hp: dict[str, Any], 
                      torch_threads: int | None = None,
                      base: RunConfig | dict[str, Any] | None = None) -> RunConfig:
     """The trainer's config of one trial: ``base`` (a config or its JSON; default the agent's)
-    with ``overrides``, the searched values as SB3 gets them, the trial's seed."""
-    values = {**overrides, **{k: sb3_value(k, v) for k, v in hp.items()}, "train.seed": int(seed)}
+    with ``overrides``, the searched values and the trial's seed. The searched values are kept
+    as searched: SB3 gets what :func:`piratenav.rl.train.hyperparameters` makes of them, as
+    in ``piratenav train`` (λ: :func:`~piratenav.rl.config.sb3_gae_lambda`)."""
+    values = {**overrides, **hp, "train.seed": int(seed)}
     if torch_threads and "train.torch_threads" not in overrides:
         values["train.torch_threads"] = int(torch_threads)
     if isinstance(base, dict):

@@ -26,7 +26,7 @@ import uuid
 from pathlib import Path
 from typing import Any
 
-from piratenav.rl.config import RunConfig, sb3_value
+from piratenav.rl.config import RunConfig, gae_lambda_report, sb3_value
 from piratenav.rl.tune.settings import (
     METRIC,
     SMOOTH_EPISODES,
@@ -195,6 +195,9 @@ def pbt_trial(config: dict[str, Any]) -> None:
     recent: list[list[float]] = [list(e) for e in state.get("recent_episodes", [])][-smooth:]
     hp_report = {k: hp[k] for k in space_keys}
     hp_report.update({f"sb3.{k.split('.', 1)[1]}": sb3_value(k, v) for k, v in hp.items()})
+    # λ configured and as SB3 gets it, searched or not
+    lam = gae_lambda_report(run_config)
+    hp_report.update({"ppo.gae_lambda": lam["configured"], "sb3.gae_lambda": lam["sb3"]})
     collector = _episode_collector()
     try:
         while iteration < last:
