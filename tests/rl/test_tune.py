@@ -279,7 +279,11 @@ def test_smoke_two_trials_one_perturbation(smoke: Any) -> None:
     config = load_config(str(out / "best_config.json"))
     best = json.loads((out / "best.json").read_text())
     assert config.agent == "clamp-drive" and config.ppo.n_steps == 16
-    assert config.ppo.gae_lambda == min(best["searched"]["ppo.gae_lambda"], 1.0) <= 1.0
+    # best_config holds the searched λ; SB3 gets min(λ, 1) from it, as the trial's SB3 did
+    assert config.ppo.gae_lambda == best["searched"]["ppo.gae_lambda"]
+    assert best["gae_lambda"] == {"configured": config.ppo.gae_lambda,
+                                  "sb3": min(config.ppo.gae_lambda, 1.0)}
+    assert best["applied"]["ppo.gae_lambda"] == best["gae_lambda"]["sb3"]
     assert config.ppo.learning_rate in TABLE_5_1["ppo.learning_rate"].choices
     # the crash: trial 1 failed once at iteration 3 and was retried from a checkpoint at 2
     assert (root / "crashed").exists()

@@ -10,6 +10,7 @@ import pytest
 
 from piratenav.errors import InputError
 from piratenav.rl.config import make_config
+from piratenav.rl.train import hyperparameters
 from piratenav.rl.tune import (
     TABLE_5_1,
     ClipToSpace,
@@ -29,8 +30,10 @@ def test_table_5_1_and_lambda_clip() -> None:
     assert (TABLE_5_1["ppo.ent_coef"].low, TABLE_5_1["ppo.ent_coef"].high) == (0.001, 0.02)
     assert sb3_value("ppo.gae_lambda", 1.14) == 1.0 and sb3_value("ppo.gae_lambda", 0.9) == 0.9
     assert sb3_value("ppo.gamma", 0.95) == 0.95
+    # the trial's config keeps the searched λ; the trainer clips it as piratenav train does
     cfg = trial_run_config("clamp-drive", {}, {"ppo.gae_lambda": 1.2, "ppo.gamma": 0.8}, 7)
-    assert cfg.ppo.gae_lambda == 1.0 and cfg.ppo.gamma == 0.8 and cfg.train.seed == 7
+    assert cfg.ppo.gae_lambda == 1.2 and cfg.ppo.gamma == 0.8 and cfg.train.seed == 7
+    assert hyperparameters(cfg)["gae_lambda"] == 1.0
 
 
 def test_space_edits_and_clipping() -> None:
