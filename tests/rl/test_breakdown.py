@@ -129,12 +129,12 @@ def test_beside_table(tmp_path: Path) -> None:
     text = beside_table(_result("back-turn"), task_baselines("back-turn", "held", path))
     lines = text.splitlines()
     assert lines[0].split() == ["configuration", "policy", "random", "constant", "scripted"]
-    assert lines[1].split() == ["overall", "50%", "of", "4", "50%", "50%", "50%"]
+    assert lines[1].split() == ["overall", "50%", "of", "4"] + ["50%", "of", "4"] * 3
     assert lines[2].split() == ["bend=tee-longitudinal", "50%", "of", "2"] + ["100%", "of", "1"] * 3
     assert lines[3].split() == ["goal=left", "33%", "of", "3", "-", "-", "-"]
     assert str(path) in lines[-1]
     text = beside_table(_result("enter-turn"), task_baselines("enter-turn", "held", path))
-    assert text.splitlines()[1].split()[-3:] == ["25%", "0%", "75%"]
+    assert text.splitlines()[1].split()[4::3] == ["25%", "0%", "75%"]
     assert "not measured" in text.splitlines()[2] and "not measured" in text.splitlines()[-1]
 
 

@@ -71,7 +71,7 @@ def test_compare_table_6_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
     report = json.loads((out / "compare.json").read_text())
     assert report["hyperparameters"]["baseline"] == {
         "learning_rate": 5e-5, "gamma": 0.99, "gae_lambda": 0.95, "clip_range": 0.2,
-        "ent_coef": 0.01}
+        "ent_coef": 0.01, "sb3_gae_lambda": 0.95}
     assert report["hyperparameters"]["tuned"]["learning_rate"] == 1e-3
     for arm in ("baseline", "tuned"):
         for seed, run in enumerate(report["arms"][arm]["runs"]):

@@ -95,7 +95,7 @@ def beside_table(result: dict[str, Any], baselines: dict[str, Any]) -> str:
     rows = baselines.get("rows", {}) if baselines.get("measured") else {}
     head = ["configuration", "policy", *rows]
     table = [head, ["overall", f"{_pct(result['success_rate'])} of {result['episodes']}",
-                    *(_pct(r["success_rate"]) for r in rows.values())]]
+                    *(f"{_pct(r['success_rate'])} of {r['episodes']}" for r in rows.values())]]
     for name, g in result.get("breakdown", {}).items():
         cells = [name, f"{_pct(g['success_rate'])} of {g['episodes']}"]
         for r in rows.values():
@@ -111,6 +111,7 @@ def beside_table(result: dict[str, Any], baselines: dict[str, Any]) -> str:
         lines.append(f"baselines: {baselines.get('note', 'not measured')}")
     else:
         env = ", ".join(f"{k}={v}" for k, v in baselines["env"].items())
-        lines.append(f"baselines: {baselines['source']} ({env}; success {baselines['success_rule']}"
-                     f"{'; ' + baselines['note'] if baselines.get('note') else ''})")
+        note = f"; {baselines['note']}" if baselines.get("note") else ""
+        lines.append(f"baselines: {baselines['source']}, {baselines['success_rule']} success "
+                     f"(measured with {env or 'the defaults'}{note})")
     return "\n".join(lines)

@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from piratenav.errors import InputError
-from piratenav.rl.config import RunConfig, load_config, make_config
+from piratenav.rl.config import RunConfig, load_config, make_config, sb3_gae_lambda
 
 
 def _spread(values: Sequence[float]) -> dict[str, Any]:
@@ -57,7 +57,8 @@ def compare(agent: str, tuned: RunConfig, seeds: int = 3, out: str | Path | None
         "agent": agent, "seeds": list(range(seeds)), "eval_episodes_per_seed": eval_episodes,
         "actions": "stochastic (sampled)" if stochastic else "deterministic (the policy's mean)",
         "timesteps": tuned.train.timesteps,
-        "hyperparameters": {name: {k: getattr(c.ppo, k) for k in ppo_keys}
+        "hyperparameters": {name: {**{k: getattr(c.ppo, k) for k in ppo_keys},
+                                   "sb3_gae_lambda": sb3_gae_lambda(c.ppo.gae_lambda)}
                             for name, c in arms.items()},
         "arms": {}}
     jobs_list: list[tuple[str, int, RunConfig, Path]] = []
