@@ -155,5 +155,5 @@ def test_cli_eval_shows_the_baselines(as_json: bool, tmp_path: Path,
                                                         "groups": None}
         assert doc["baselines"]["source"] == str(tmp_path / "tb.json")
     else:
-        assert out.startswith("enter-turn: success 50.0% of 4 episodes")
-        assert "scripted" in out and "not measured" in out
+        assert out.strip().splitlines()[-1].startswith("enter-turn: success 50.0% of 4 episodes")
+        assert out.startswith("configuration") and "not measured" in out

@@ -119,12 +119,13 @@ def _cmd_eval(args: argparse.Namespace) -> int:
                       log=None if args.json else print, onnx=args.onnx,
                       workers=args.workers, address=args.address)
     result["baselines"] = task_baselines(result["agent"], result["success_rule"])
+    # the table, then the summary as the last line
     print_result(args.json, result,
+                 beside_table(result, result["baselines"]) + "\n"
                  f"{result['agent']}: success {100 * result['success_rate']:.1f}% of "
                  f"{result['episodes']} episodes, wrong target "
                  f"{100 * result['wrong_target_rate']:.1f}%, mean reward "
-                 f"{result['mean_reward']:.1f}, mean distance {result['mean_distance']:.2f} m\n"
-                 + beside_table(result, result["baselines"]))
+                 f"{result['mean_reward']:.1f}, mean distance {result['mean_distance']:.2f} m")
     return 0
 
 
