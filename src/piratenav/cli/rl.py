@@ -110,6 +110,7 @@ def _cmd_demos(args: argparse.Namespace) -> int:
 
 
 def _cmd_eval(args: argparse.Namespace) -> int:
+    from piratenav.rl.baselines import beside_table, task_baselines
     from piratenav.rl.evaluate import evaluate
 
     env_overrides = assignments(args.set, prefix="env.", command="eval")
@@ -117,7 +118,10 @@ def _cmd_eval(args: argparse.Namespace) -> int:
                       deterministic=args.deterministic, env_overrides=env_overrides,
                       log=None if args.json else print, onnx=args.onnx,
                       workers=args.workers, address=args.address)
+    result["baselines"] = task_baselines(result["agent"], result["success_rule"])
+    # the table, then the summary as the last line
     print_result(args.json, result,
+                 beside_table(result, result["baselines"]) + "\n"
                  f"{result['agent']}: success {100 * result['success_rate']:.1f}% of "
                  f"{result['episodes']} episodes, wrong target "
                  f"{100 * result['wrong_target_rate']:.1f}%, mean reward "
