@@ -169,23 +169,9 @@ def cmd_select(agent: str, args: argparse.Namespace) -> dict[str, Any]:
     return result
 
 
-def baselines(agent: str) -> dict[str, Any]:
-    path = ROOT / "results" / "task_baselines.json"
-    if not path.exists():
-        return {}
-    data = json.loads(path.read_text())
-    row = data.get("tasks", {}).get(agent)
-    if not row:
-        return {}
-    return {"command": data.get("command"), "seeds": data.get("seeds"), "env": row.get("env"),
-            "rows": {k: {"episodes": v.get("episodes"), "held": v.get("held"),
-                         "thesis": v.get("thesis")}
-                     for k, v in row.get("baselines", {}).items()
-                     if not k.startswith("learned")}}
-
-
 def cmd_ship(agent: str, args: argparse.Namespace) -> dict[str, Any]:
     from piratenav.policies import policy_dir
+    from piratenav.rl.baselines import task_baselines
     from piratenav.rl.config import load_config
     from piratenav.rl.metrics import read_episodes, summarise
 
@@ -229,7 +215,7 @@ def cmd_ship(agent: str, args: argparse.Namespace) -> dict[str, Any]:
                                 if k != "randomize"},
         "eval_mean": mean,
         "eval_sampled": sampled,
-        "baselines": baselines(agent),
+        "baselines": task_baselines(agent, "held"),
         "command": command_line(agent, args),
         "eval_command": (f"piratenav eval {agent} --episodes {args.episodes} --seed {TEST_SEED} "
                          + " ".join(f"--set env.{k}={v}" for k, v in
@@ -275,23 +261,28 @@ def card_md(card: dict[str, Any]) -> str:
         f"| this policy, sampled | {sampled['episodes']} | {_pct(sampled['success_rate'])} | "
         f"{_pct(sampled.get('wrong_target_rate'))} |",
     ]
-    for name, b in card.get("baselines", {}).get("rows", {}).items():
-        lines.append(f"| {name} (baseline) | {b['episodes']} | {_pct(b['held'])} | |")
+    base = card.get("baselines", {}).get("rows", {})
+    for name, b in base.items():
+        lines.append(f"| {name} (baseline) | {b['episodes']} | {_pct(b['success_rate'])} | "
+                     f"{_pct(b.get('wrong_target_rate'))} |")
     lines += [
         "",
         "The baselines come from `benchmarks/task_baselines.py` on the first "
-        f"{max([b['episodes'] or 0 for b in card.get('baselines', {}).get('rows', {}).values()] or [0])} "
-        "of the same test seeds (`results/task_baselines.md`).",
+        f"{max([b['episodes'] for b in base.values()] or [0])} of the same test seeds "
+        "(`results/task_baselines.md`).",
         "",
         "By configuration (mean action / sampled):",
         "",
-        "| configuration | episodes | mean action | sampled |",
-        "|---|---|---|---|",
+        "| configuration | episodes | mean action | sampled | "
+        + " | ".join(base) + " |",
+        "|---|---|---|---|" + "---|" * len(base),
     ]
     for key, v in mean.get("breakdown", {}).items():
         s = sampled.get("breakdown", {}).get(key, {})
+        cells = [_pct(((b.get("groups") or {}).get(key) or {}).get("success_rate"))
+                 for b in base.values()]
         lines.append(f"| {key} | {v['episodes']} | {_pct(v['success_rate'])} | "
-                     f"{_pct(s.get('success_rate'))} |")
+                     f"{_pct(s.get('success_rate'))} | " + " | ".join(cells) + " |")
     lines += [
         "",
         f"Failures (mean action): {mean.get('failures') or 'none'}.",
