@@ -64,7 +64,7 @@ RECIPES: dict[str, dict[str, Any]] = {
                 "tee_orientation": "random"},
         "demos": 100,
         "demo_attempts": 400,
-        "overrides": {"ppo.learning_rate": 1e-4, "ppo.log_std_init": -1.0, "bc.epochs": 30,
+        "overrides": {"ppo.learning_rate": 1e-4, "ppo.log_std_init": -1.0, "bc.epochs": 20,
                       "policy.model": "old-cnn",
                       "train.timesteps": 40_960, "train.checkpoint_every": 8_192,
                       "train.keep_checkpoints": 8},

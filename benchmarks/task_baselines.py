@@ -162,9 +162,11 @@ def summary(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
             "groups": {g: rates(rs) for g, rs in sorted(groups.items())}}
 
 
-def learned_actor(spec: TaskSpec, policy: str | None, deterministic: bool
+def learned_actor(spec: TaskSpec, policy: str | None, deterministic: bool,
+                  env_kwargs: dict[str, Any] | None = None
                   ) -> tuple[dict[str, Any], Callable[[], None], Act, str]:
-    """(env kwargs, reset, act, model path) of ``policy`` (None: the shipped one)."""
+    """(env kwargs, reset, act, model path) of ``policy`` (None: the shipped one) on its own
+    env config with ``env_kwargs`` (default :data:`ENV_KWARGS`) on top."""
     import torch
 
     from piratenav.rl.evaluate import _check_state_shape, _torch_actor, load_model, resolve_policy
@@ -172,7 +174,7 @@ def learned_actor(spec: TaskSpec, policy: str | None, deterministic: bool
 
     torch.set_num_threads(1)
     path, config = resolve_policy(spec.agent, policy)
-    kwargs = {**(dict(config.env) if config is not None else {}), **ENV_KWARGS}
+    kwargs = {**(dict(config.env) if config is not None else {}), **(env_kwargs or ENV_KWARGS)}
     model = load_model(path, config)
     probe = gym.make(spec.env_id, **kwargs)
     _check_state_shape("--policy", path, tuple(model.observation_space["state"].shape), probe)
@@ -182,11 +184,14 @@ def learned_actor(spec: TaskSpec, policy: str | None, deterministic: bool
 
 
 def run_task(spec: TaskSpec, episodes: int, seed: int, screen: int, policy: str | None,
-             log: Callable[[str], Any]) -> dict[str, Any]:
-    """Every baseline of ``spec``'s task on the same seeds."""
+             log: Callable[[str], Any], env_options: dict[str, Any] | None = None
+             ) -> dict[str, Any]:
+    """Every baseline of ``spec``'s task on the same seeds (``env_options`` on top of
+    :data:`ENV_KWARGS`, e.g. the action space and scenario a learned policy was trained on)."""
     seeds = [eval_seed(seed, k) for k in range(episodes)]
-    env: PirateEnv = gym.make(spec.env_id, **ENV_KWARGS).unwrapped
-    out: dict[str, Any] = {"env_id": spec.env_id, "env": dict(ENV_KWARGS), "baselines": {}}
+    env_kwargs = {**ENV_KWARGS, **(env_options or {})}
+    env: PirateEnv = gym.make(spec.env_id, **env_kwargs).unwrapped
+    out: dict[str, Any] = {"env_id": spec.env_id, "env": dict(env_kwargs), "baselines": {}}
 
     def add(name: str, rows: list[dict[str, Any]], t0: float, **extra: Any) -> None:
         s = summary(rows)
@@ -217,7 +222,7 @@ def run_task(spec: TaskSpec, episodes: int, seed: int, screen: int, policy: str 
         return out
     for deterministic, name in ((True, "learned (mean)"), (False, "learned (sampled)")):
         t0 = time.perf_counter()
-        kwargs, reset, act, path = learned_actor(spec, policy, deterministic)
+        kwargs, reset, act, path = learned_actor(spec, policy, deterministic, env_kwargs)
         lenv: PirateEnv = gym.make(spec.env_id, **kwargs).unwrapped
         add(name, [policy_episode(lenv, s, act, reset) for s in seeds], t0, policy=path,
             env=kwargs)
@@ -249,22 +254,26 @@ def markdown(doc: dict[str, Any]) -> str:
              "on.", ""]
     for agent, task in doc["tasks"].items():
         base = task["baselines"]
-        lines += [f"## {agent} (`{task['env_id']}`)", "",
+        lines += [f"## {agent} (`{task['env_id']}`)", ""]
+        if task.get("command"):
+            lines += [f"Measured by `{task['command']}`; env options `{json.dumps(task['env'])}`.",
+                      ""]
+        lines += [
                   "| baseline | episodes | held | thesis | wrong target | failures |",
                   "|---|---|---|---|---|---|"]
         for name, b in base.items():
             label = f"constant: {b['action']}" if name == "constant" else name
-            fails = ", ".join(f"{k} {v}" for k, v in sorted(b["failures"].items())) or "—"
+            fails = ", ".join(f"{k} {v}" for k, v in sorted(b.get("failures", {}).items())) or "—"
             lines.append(f"| {label} | {b['episodes']} | {pct(b['held'])} | {pct(b['thesis'])} | "
-                         f"{pct(b['wrong_target'])} | {fails} |")
-        groups = sorted({g for b in base.values() for g in b["groups"]})
+                         f"{pct(b.get('wrong_target', 0.0))} | {fails} |")
+        groups = sorted({g for b in base.values() for g in b.get("groups", {})})
         lines += ["", "Per configuration, held (thesis):", "",
                   "| configuration | " + " | ".join(base) + " |",
                   "|---|" + "---|" * len(base)]
         for g in groups:
             cells = []
             for b in base.values():
-                r = b["groups"].get(g)
+                r = b.get("groups", {}).get(g)
                 cells.append(f"{pct(r['held'])} ({pct(r['thesis'])}) of {r['episodes']}"
                              if r else "—")
             lines.append(f"| {g} | " + " | ".join(cells) + " |")
@@ -295,6 +304,20 @@ def parse_policies(items: Sequence[str]) -> dict[str, str]:
     return out
 
 
+def parse_sets(items: Sequence[str]) -> dict[str, Any]:
+    """``env.KEY=VALUE`` items → env options (values parsed as JSON where they parse)."""
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.startswith("env.") or len(key) <= 4:
+            raise InputError("--set", f"expected env.KEY=VALUE, got {item!r}")
+        try:
+            out[key[4:]] = json.loads(value)
+        except json.JSONDecodeError:
+            out[key[4:]] = value
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--episodes", type=int, default=50)
@@ -304,6 +327,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--policy", action="append", default=[], metavar="AGENT=PATH")
     ap.add_argument("--json", action="store_true", help="print the JSON document")
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "task_baselines")
+    ap.add_argument("--set", action="append", default=[], metavar="env.KEY=VALUE",
+                    help="an env option for every task of this run (repeatable)")
+    ap.add_argument("--merge", action="store_true",
+                    help="keep the other tasks of an existing OUT.json (replace only these)")
     args = ap.parse_args(argv)
     try:
         if args.episodes < 1 or args.screen < 1:
@@ -312,6 +339,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise InputError("--seed", f"must be >= 0, got {args.seed}")
         policies = parse_policies(args.policy)
         agents = [agent_task(a.strip(), "--agents").agent for a in args.agents.split(",")]
+        env_options = parse_sets(args.set)
     except InputError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
@@ -321,10 +349,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     command = "MUJOCO_GL=egl .venv/bin/python benchmarks/task_baselines.py " + " ".join(
         sys.argv[1:] if argv is None else argv)
     tasks: dict[str, Any] = {}
+    old = Path(args.out).with_suffix(".json")
+    if args.merge and old.exists():
+        tasks = {k: v for k, v in json.loads(old.read_text())["tasks"].items()
+                 if k not in agents}
     doc: dict[str, Any] = {}
     for a in agents:  # the files after every task: a long run killed keeps what it measured
         tasks[a] = run_task(agent_task(a), args.episodes, args.seed, args.screen,
-                            policies.get(a), log)
+                            policies.get(a), log, env_options)
+        tasks[a]["command"] = command.strip()
         doc = write(args, command.strip(), time.perf_counter() - t0, tasks)
     print(json.dumps(doc, indent=1) if args.json else markdown(doc))
     return 0
