@@ -42,21 +42,21 @@ RECIPES: dict[str, dict[str, Any]] = {
         "demos": 100,
         "overrides": {"ppo.learning_rate": 3e-4, "ppo.log_std_init": -1.0, "bc.epochs": 30,
                       "train.timesteps": 40_960, "train.checkpoint_every": 8_192,
-                      "train.keep_checkpoints": 8},
+                      "train.keep_checkpoints": 8, "train.critic_warmup": 8_192},
     },
     "back-turn": {
         "env": {"randomize": True},
         "demos": 100,
         "overrides": {"ppo.learning_rate": 1e-4, "ppo.log_std_init": -1.0, "bc.epochs": 30,
                       "train.timesteps": 40_960, "train.checkpoint_every": 8_192,
-                      "train.keep_checkpoints": 8},
+                      "train.keep_checkpoints": 8, "train.critic_warmup": 8_192},
     },
     "rotate": {
         "env": {"randomize": True, "success_halves": "both"},
         "demos": 100,
         "overrides": {"ppo.learning_rate": 1e-4, "ppo.log_std_init": -1.0, "bc.epochs": 30,
                       "train.timesteps": 40_960, "train.checkpoint_every": 8_192,
-                      "train.keep_checkpoints": 8},
+                      "train.keep_checkpoints": 8, "train.critic_warmup": 8_192},
     },
     "enter-turn": {
         # The operator's controls replay only with a servo-held clamp joint and all six wheels.
@@ -67,7 +67,7 @@ RECIPES: dict[str, dict[str, Any]] = {
         "overrides": {"ppo.learning_rate": 1e-4, "ppo.log_std_init": -1.0, "bc.epochs": 20,
                       "policy.model": "old-cnn",
                       "train.timesteps": 40_960, "train.checkpoint_every": 8_192,
-                      "train.keep_checkpoints": 8},
+                      "train.keep_checkpoints": 8, "train.critic_warmup": 8_192},
     },
 }
 

@@ -87,3 +87,23 @@ def test_cloning_refuses_other_demonstrations(demos: Path, tmp_path: Path) -> No
 def test_discounted_returns() -> None:
     np.testing.assert_allclose(discounted_returns(np.array([1.0, 0.0, 2.0]), 0.5),
                                [1.5, 1.0, 2.0])
+
+
+def test_critic_warmup_moves_only_the_value_function(demos: Path, tmp_path: Path) -> None:
+    from stable_baselines3.common.save_util import load_from_zip_file
+
+    from piratenav.rl.train import critic_parameters
+
+    start = train(make_config("clamp-drive", {**TINY, "train.demos": str(demos), "bc.epochs": 1}),
+                  tmp_path / "start", progress=False)
+    warm = train(make_config("clamp-drive", {**TINY, "train.init_from": str(start.run_dir),
+                                             "train.timesteps": 128, "train.critic_warmup": 128}),
+                 tmp_path / "warm", progress=False)
+    a = load_from_zip_file(start.run_dir / "model.zip")[1]["policy"]
+    b = load_from_zip_file(warm.run_dir / "model.zip")[1]["policy"]
+    from stable_baselines3 import PPO
+
+    critic = critic_parameters(PPO.load(warm.run_dir / "model.zip", device="cpu").policy)
+    assert critic and "log_std" not in critic and not any(k.startswith("action_net") for k in critic)
+    assert all(torch.equal(a[k], b[k]) for k in a if k not in critic)
+    assert any(not torch.equal(a[k], b[k]) for k in critic)

@@ -124,6 +124,10 @@ class TrainConfig(FrozenModel):
     #: Pre-train by behaviour cloning on the demonstrations in this folder
     #: (``piratenav demos``; :mod:`piratenav.rl.bc`).
     demos: str | None = None
+    #: PPO steps, from the run's first, in which only the value function learns (the actor and
+    #: its log std frozen): a cloned or carried actor is not pushed around by the advantages of
+    #: a value head that has only seen demonstrations (0: none).
+    critic_warmup: int = Field(default=0, ge=0, le=10**9)
 
 
 class BCConfig(FrozenModel):

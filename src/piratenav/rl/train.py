@@ -146,6 +146,41 @@ def thread_switch(rollout: int, update: int) -> Any:
     return ThreadSwitch()
 
 
+def critic_parameters(policy: Any) -> set[str]:
+    """Names of the parameters only the value function uses (its own layers; a features
+    extractor shared with the actor is not among them)."""
+    names = {n for n, _ in policy.named_parameters()
+             if n.startswith(("value_net.", "mlp_extractor.value_net.", "mlp_extractor.critic",
+                              "vf_features_extractor.", "lstm_critic."))}
+    return names
+
+
+def critic_warmup(until: int) -> Any:
+    """An SB3 callback that freezes every parameter but the value function's
+    (:func:`critic_parameters`) for the updates of the first ``until`` timesteps
+    (``train.critic_warmup``), then thaws them."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class CriticWarmup(BaseCallback):
+        def _set(self) -> None:
+            frozen = self.model.num_timesteps <= until
+            critic = critic_parameters(self.model.policy)
+            for name, p in self.model.policy.named_parameters():
+                p.requires_grad_(name in critic or not frozen)
+
+        def _on_rollout_end(self) -> None:
+            self._set()
+
+        def _on_step(self) -> bool:
+            return True
+
+        def _on_training_end(self) -> None:
+            for p in self.model.policy.parameters():
+                p.requires_grad_(True)
+
+    return CriticWarmup()
+
+
 @dataclass
 class TrainResult:
     """What :func:`train` returns: the run, its step count and wall time (all sessions), the
@@ -365,6 +400,8 @@ def train(config: RunConfig | None, run_dir: str | Path, resume: bool = False,
 
     run_callbacks = CallbackList([callback, thread_switch(rollout_threads(config),
                                                           update_threads(config)),
+                                  *([critic_warmup(config.train.critic_warmup)]
+                                    if config.train.critic_warmup else []),
                                   *(callbacks or [])])
     remaining = config.train.timesteps - int(state["timesteps"])
     try:
