@@ -36,39 +36,26 @@ TEST_SEED, SELECT_SEED = 0, 1
 EVAL_ENV: dict[str, Any] = {"randomize": True, "success_rule": "held"}
 
 #: Per agent: env options of demos, training and evaluation; run overrides; demonstrations.
+#: Cloning, then PPO from the cloned weights: the previous work's Table 6.1 column (γ = 0.99;
+#: the tuned columns' γ of 0.792 / 0.9 make the end bonus invisible to a fine-tuned actor) at a
+#: smaller step, a narrower exploration noise than a fresh policy's, and a value function
+#: warmed up before the actor moves.
+_FINE_TUNE: dict[str, Any] = {
+    "hparams": "previous", "ppo.learning_rate": 1e-4, "ppo.log_std_init": -1.0, "bc.epochs": 30,
+    "train.timesteps": 98_304, "train.checkpoint_every": 8_192, "train.keep_checkpoints": 13,
+    "train.critic_warmup": 8_192}
+
+#: Per agent: env options of demos, training and evaluation; run overrides; demonstrations.
 RECIPES: dict[str, dict[str, Any]] = {
-    "clamp-drive": {
-        "env": {"randomize": True},
-        "demos": 100,
-        "overrides": {"ppo.learning_rate": 3e-4, "ppo.log_std_init": -1.0, "bc.epochs": 30,
-                      "train.timesteps": 40_960, "train.checkpoint_every": 8_192,
-                      "train.keep_checkpoints": 8, "train.critic_warmup": 8_192},
-    },
-    "back-turn": {
-        "env": {"randomize": True},
-        "demos": 100,
-        "overrides": {"ppo.learning_rate": 1e-4, "ppo.log_std_init": -1.0, "bc.epochs": 30,
-                      "train.timesteps": 40_960, "train.checkpoint_every": 8_192,
-                      "train.keep_checkpoints": 8, "train.critic_warmup": 8_192},
-    },
-    "rotate": {
-        "env": {"randomize": True, "success_halves": "both"},
-        "demos": 100,
-        "overrides": {"ppo.learning_rate": 1e-4, "ppo.log_std_init": -1.0, "bc.epochs": 30,
-                      "train.timesteps": 40_960, "train.checkpoint_every": 8_192,
-                      "train.keep_checkpoints": 8, "train.critic_warmup": 8_192},
-    },
-    "enter-turn": {
-        # The operator's controls replay only with a servo-held clamp joint and all six wheels.
-        "env": {"randomize": True, "action_space": "12", "forced_clamp": False,
-                "tee_orientation": "random"},
-        "demos": 100,
-        "demo_attempts": 400,
-        "overrides": {"ppo.learning_rate": 1e-4, "ppo.log_std_init": -1.0, "bc.epochs": 20,
-                      "policy.model": "old-cnn",
-                      "train.timesteps": 40_960, "train.checkpoint_every": 8_192,
-                      "train.keep_checkpoints": 8, "train.critic_warmup": 8_192},
-    },
+    "clamp-drive": {"env": {"randomize": True}, "demos": 100, "overrides": dict(_FINE_TUNE)},
+    "back-turn": {"env": {"randomize": True}, "demos": 100, "overrides": dict(_FINE_TUNE)},
+    "rotate": {"env": {"randomize": True, "success_halves": "both"}, "demos": 100,
+               "overrides": dict(_FINE_TUNE)},
+    # the operator's controls replay only with a servo-held clamp joint and all six wheels
+    "enter-turn": {"env": {"randomize": True, "action_space": "12", "forced_clamp": False,
+                           "tee_orientation": "random"},
+                   "demos": 100, "demo_attempts": 400,
+                   "overrides": {**_FINE_TUNE, "bc.epochs": 20, "policy.model": "old-cnn"}},
 }
 
 
@@ -97,12 +84,22 @@ def overrides(agent: str, args: argparse.Namespace) -> dict[str, Any]:
     return out
 
 
-def command_line(agent: str, args: argparse.Namespace) -> str:
-    sets = " ".join(f"--set {k}={v}" for k, v in overrides(agent, args).items()
-                    if k not in ("train.demos", "train.seed", "train.timesteps"))
-    o = overrides(agent, args)
-    return (f"piratenav train {agent} --demos {o['train.demos']} --timesteps "
-            f"{o['train.timesteps']} --seed {o['train.seed']} {sets}")
+def command_line(config: Any) -> str:
+    """The ``piratenav train`` line that gives ``config``: every field that differs from the
+    agent's defaults as a ``--set``."""
+    from piratenav.rl.config import make_config
+
+    base = make_config(config.agent).flat()
+    flat = config.flat()
+    skip = {"train.demos", "train.seed", "train.timesteps", "train.n_envs"}
+    sets = " ".join(f"--set {k}={json.dumps(v) if not isinstance(v, str) else v}"
+                    for k, v in flat.items() if k not in skip and base.get(k) != v)
+    demos = Path(str(config.train.demos))
+    if demos.is_absolute() and demos.is_relative_to(ROOT):
+        demos = demos.relative_to(ROOT)
+    return (f"piratenav train {config.agent} --demos {demos} --timesteps "
+            f"{config.train.timesteps} --seed {config.train.seed} --envs {config.train.n_envs} "
+            f"{sets}")
 
 
 def cmd_demos(agent: str, args: argparse.Namespace) -> dict[str, Any]:
@@ -123,11 +120,13 @@ def cmd_train(agent: str, args: argparse.Namespace) -> dict[str, Any]:
     from piratenav.rl.train import latest_checkpoint, train
 
     out = run_dir(agent, args)
-    if latest_checkpoint(out) is not None:
-        result = train(None, out, resume=True, timesteps=args.timesteps, progress=False)
+    if latest_checkpoint(out) is None:  # the cloned start is a checkpoint of its own
+        config = make_config(agent, overrides(agent, args))
+        train(config, out, timesteps=0, progress=False)
+        steps = config.train.timesteps
     else:
-        result = train(make_config(agent, overrides(agent, args)), out, progress=False)
-    return result.summary
+        steps = args.timesteps
+    return train(None, out, resume=True, timesteps=steps, progress=False).summary
 
 
 def candidates(out: Path) -> list[tuple[str, Path]]:
@@ -216,7 +215,7 @@ def cmd_ship(agent: str, args: argparse.Namespace) -> dict[str, Any]:
         "eval_mean": mean,
         "eval_sampled": sampled,
         "baselines": task_baselines(agent, "held"),
-        "command": command_line(agent, args),
+        "command": command_line(config),
         "eval_command": (f"piratenav eval {agent} --episodes {args.episodes} --seed {TEST_SEED} "
                          + " ".join(f"--set env.{k}={v}" for k, v in
                                     (EVAL_ENV | _recipe(agent)["env"]).items())
