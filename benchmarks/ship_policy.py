@@ -81,6 +81,9 @@ def overrides(agent: str, args: argparse.Namespace) -> dict[str, Any]:
     out["train.seed"] = args.train_seed
     if args.timesteps is not None:
         out["train.timesteps"] = args.timesteps
+    for item in args.set:
+        key, _, value = item.partition("=")
+        out[key] = value
     return out
 
 
@@ -343,6 +346,8 @@ def main() -> None:
     parser.add_argument("--ship-dir", help="ship into this folder (default: the package's "
                         "policies/AGENT)")
     parser.add_argument("--timesteps", type=int, help="PPO steps (default: the recipe's)")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="train: a config field on top of the recipe (repeatable)")
     parser.add_argument("--episodes", type=int, default=200)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--train-seed", type=int, default=0)
