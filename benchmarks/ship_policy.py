@@ -42,13 +42,17 @@ EVAL_ENV: dict[str, Any] = {"randomize": True, "success_rule": "held"}
 #: warmed up before the actor moves.
 _FINE_TUNE: dict[str, Any] = {
     "hparams": "previous", "ppo.learning_rate": 1e-4, "ppo.log_std_init": -1.0, "bc.epochs": 30,
-    "train.timesteps": 98_304, "train.checkpoint_every": 8_192, "train.keep_checkpoints": 13,
+    "train.timesteps": 49_152, "train.checkpoint_every": 16_384, "train.keep_checkpoints": 4,
     "train.critic_warmup": 8_192}
 
 #: Per agent: env options of demos, training and evaluation; run overrides; demonstrations.
 RECIPES: dict[str, dict[str, Any]] = {
-    "clamp-drive": {"env": {"randomize": True}, "demos": 100, "overrides": dict(_FINE_TUNE)},
-    "back-turn": {"env": {"randomize": True}, "demos": 100, "overrides": dict(_FINE_TUNE)},
+    # signed wheel speeds: with ``12``'s |v| the sampling noise alone drives the robot forward,
+    # and a fine-tuned policy learns to rely on it (its mean action then stalls)
+    "clamp-drive": {"env": {"randomize": True, "action_space": "12-signed"}, "demos": 100,
+                    "overrides": dict(_FINE_TUNE)},
+    "back-turn": {"env": {"randomize": True, "action_space": "12-signed"}, "demos": 100,
+                  "overrides": dict(_FINE_TUNE)},
     "rotate": {"env": {"randomize": True, "success_halves": "both"}, "demos": 100,
                "overrides": dict(_FINE_TUNE)},
     # the operator's controls replay only with a servo-held clamp joint and all six wheels

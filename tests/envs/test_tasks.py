@@ -173,6 +173,9 @@ def test_drive_action_maps(tee_world) -> None:
     np.testing.assert_allclose(drive_action_map("10").ctrl(ten, world)[6:9], back[6:9])
     twelve = drive_action_map("12").ctrl(np.r_[np.zeros(6), -np.ones(6)], world)
     np.testing.assert_allclose(twelve[6:12], speed)
+    half = np.r_[np.zeros(6), -0.5, 0.5, 0.0, 1.0, -1.0, 0.25]
+    signed = drive_action_map("12-signed").ctrl(half, world)  # linear: backward where negative
+    np.testing.assert_allclose(signed[6:12], half[6:] * speed)
     off = drive_action_map("9", forced_clamp=False).ctrl(np.r_[0.5, np.zeros(8)], world)
     assert off[0] == pytest.approx(0.5 * world.robot.bend_range) and off[12] == 0.0
     front = drive_action_map("9", clamp_joint="bend_4").ctrl(np.r_[1.0, np.zeros(8)], world)

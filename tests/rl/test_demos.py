@@ -76,7 +76,7 @@ class _World:
         return self.mode
 
 
-@pytest.mark.parametrize("variant", ["9", "9-backward", "10", "12"])
+@pytest.mark.parametrize("variant", ["9", "9-backward", "10", "12", "12-signed"])
 def test_operator_action_inverts_the_action_map(variant: str) -> None:
     """Where the map can express the operator's ctrl, map(operator_action(ctrl)) == ctrl."""
     rng = np.random.default_rng(0)

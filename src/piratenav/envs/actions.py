@@ -16,6 +16,10 @@ variant    size  components
                  positive all controlled wheels get ``+|v|``, otherwise ``−|v|``
 ``10``     10    ``9`` plus a direction action whose sign sets forward (≥ 0) or backward
 ``12``     12    clamp-joint velocity, 5 joint orientations, all six wheel velocities (``|v|``)
+``12-signed`` 12 ``12`` with signed wheel velocities (``v``, backward where negative): every
+                 component is linear in the action, so Gaussian noise around the mean action is
+                 unbiased and the mean action does what the sampled actions do on average (with
+                 ``|v|`` noise always adds forward speed, and a policy can learn to drive on it)
 ========== ===== =================================================================================
 
 The clamp joint (``bend_1`` by default, the back V's apex next to the driven back wheels; or
@@ -52,7 +56,7 @@ class ActionMap:
     clamp_joint: str | None  # velocity-driven apex (None: all six joints are servos)
     servo_joints: tuple[str, ...]  # joints whose setpoints the action gives, in action order
     wheels: tuple[int, ...]  # wheels the action drives, in action order
-    wheel_rule: str  # "none", "forward", "majority", "sign"
+    wheel_rule: str  # "none", "forward", "majority", "sign", "signed"
 
     @property
     def size(self) -> int:
@@ -110,7 +114,8 @@ class ActionMap:
 
 def drive_action_map(variant: str, clamp_joint: str = N.BEND_1,
                      forced_clamp: bool = True) -> ActionMap:
-    """The §4.3.2 action space ``variant`` (``9``, ``9-backward``, ``10``, ``12``)."""
+    """The §4.3.2 action space ``variant`` (``9``, ``9-backward``, ``10``, ``12``, and
+    ``12-signed``)."""
     others = tuple(j for j in N.JOINTS if j != clamp_joint)
     servos = others if forced_clamp else (clamp_joint,) + others
     vel = clamp_joint if forced_clamp else None
@@ -120,6 +125,7 @@ def drive_action_map(variant: str, clamp_joint: str = N.BEND_1,
         "9-backward": (back, "majority"),
         "10": (back, "sign"),
         "12": (every, "forward"),
+        "12-signed": (every, "signed"),
     }
     wheels, rule = table[variant]
     return ActionMap(variant, vel, servos, wheels, rule)

@@ -21,7 +21,7 @@ from piratenav.sim.world import TIMESTEP
 from piratenav.validation import FrozenModel, Probability, Problem, input_error
 
 StartOrientation = Literal["random", "horizontal", "up", "down"]
-DriveActionSpace = Literal["9", "9-backward", "10", "12"]
+DriveActionSpace = Literal["9", "9-backward", "10", "12", "12-signed"]
 ClampJoint = Literal["bend_1", "bend_4"]
 #: How a task decides success: ``held`` — the state the next option starts from, clamped and
 #: held for ``hold_seconds``; ``thesis`` — the thesis's instantaneous definitions (§4.2, §4.3.1).
