@@ -24,8 +24,25 @@ The clamp joint (``bend_1`` by default, the back V's apex next to the driven bac
 clamp"). With ``forced_clamp`` off it is a position servo like the others and its action is a
 setpoint. Joint orientations are setpoints ``a · range`` (bends ±``bend_range``, roll ±π).
 
-Rotate variants (§4.2): ``6`` — six joint setpoints; ``5+1`` — ``bend_1``'s forced-clamp velocity
-then the five other setpoints. Wheels are held at 0.
+Rotate variants (§4.2):
+
+========== ===== =================================================================================
+variant    size  components
+========== ===== =================================================================================
+``6``      6     six joint setpoints; wheels held at 0 (their velocity servos)
+``5+1``    6     ``bend_1``'s forced-clamp velocity, then the five other setpoints; wheels at 0
+``6+2+2``  10    six joint setpoints; an apex switch for ``bend_1`` and one for ``bend_4``; a
+                 wheels-free action for the back half (wheels 0–2) and one for the front (3–5)
+========== ===== =================================================================================
+
+``6+2+2`` expresses the scripted operator's roll moves (§4.2's swaps): each half holds by its
+apex torque while the other hovers on free wheels. An apex switch ``c ≥ 0`` puts that apex in
+velocity mode at ``c · clamp_max_speed`` towards closing the V (a forced clamp; its setpoint is then
+unused), ``c < 0`` makes it a position servo at its setpoint. A half's wheels-free action ``≥ 0``
+lets its wheels roll freely (each is commanded its own speed, so its motor gives no torque);
+otherwise they are braked: held at the angle where they last rolled, speed command
+``−brake_gain · (angle − held)`` (the operator's brake). The held angles are the task's memory
+(:meth:`ActionMap.start_hold` at the start of an episode, then updated by :meth:`ActionMap.ctrl`).
 """
 
 from __future__ import annotations
@@ -35,6 +52,7 @@ from dataclasses import dataclass
 import numpy as np
 from gymnasium import spaces
 
+from piratenav.control.config import ScriptedConfig
 from piratenav.robot import names as N
 from piratenav.robot.model import RobotConfig
 from piratenav.sim.world import World
@@ -52,33 +70,54 @@ class ActionMap:
     clamp_joint: str | None  # velocity-driven apex (None: all six joints are servos)
     servo_joints: tuple[str, ...]  # joints whose setpoints the action gives, in action order
     wheels: tuple[int, ...]  # wheels the action drives, in action order
-    wheel_rule: str  # "none", "forward", "majority", "sign"
+    wheel_rule: str  # "none", "forward", "majority", "sign", "brake"
+    #: Apex joints whose mode one component each switches (after the setpoints; see module doc).
+    switched_apexes: tuple[str, ...] = ()
+    #: The ``brake`` rule's hold gain (1/s): speed command −brake_gain · (angle − held).
+    brake_gain: float = 0.0
 
     @property
     def size(self) -> int:
-        return (self.clamp_joint is not None) + len(self.servo_joints) + len(self.wheels) + (
-            self.wheel_rule == "sign")
+        return len(self.layout)
 
     @property
     def layout(self) -> tuple[str, ...]:
         out = [f"{self.clamp_joint}_velocity"] if self.clamp_joint is not None else []
         out += [f"{j}_setpoint" for j in self.servo_joints]
+        out += [f"{j}_clamp" for j in self.switched_apexes]
         out += [f"{N.WHEELS[k]}_speed" for k in self.wheels]
         if self.wheel_rule == "sign":
             out.append("direction")
+        if self.wheel_rule == "brake":
+            out += ["back_wheels_free", "front_wheels_free"]
         return tuple(out)
+
+    @property
+    def switches(self) -> tuple[int, ...]:
+        """Components read only by their sign (apex modes, wheels free)."""
+        return tuple(k for k, name in enumerate(self.layout)
+                     if name.endswith(("_clamp", "_wheels_free")))
 
     def space(self) -> spaces.Box:
         return spaces.Box(-1.0, 1.0, shape=(self.size,), dtype=np.float32)
 
     def configure(self, world: World) -> None:
-        """Put the clamp joint in the mode this map drives it in."""
+        """Put the clamp joint in the mode this map drives it in (switched apexes: position until
+        the first action)."""
         for joint in N.APEX_JOINTS:
             world.set_clamp_mode(joint, "velocity" if joint == self.clamp_joint else "position")
 
-    def ctrl(self, action: np.ndarray, world: World) -> np.ndarray:
+    def start_hold(self, world: World) -> np.ndarray | None:
+        """The angles the ``brake`` rule holds the wheels at first: where they are (None for
+        the other rules)."""
+        return world.data.qpos[world.wheel_qpos].copy() if self.wheel_rule == "brake" else None
+
+    def ctrl(self, action: np.ndarray, world: World, hold: np.ndarray | None = None
+             ) -> np.ndarray:
         """The 14 ``ctrl`` values for ``action`` (clipped to [−1, 1]); joints the action does not
-        name keep their current servo target."""
+        name keep their current servo target. Switched apexes are put in the mode the action
+        chooses; the ``brake`` rule needs ``hold`` (see :meth:`start_hold`), which follows the
+        free wheels."""
         a = np.clip(np.asarray(action, dtype=np.float64).ravel(), -1.0, 1.0)
         if a.shape != (self.size,):
             raise ValueError(f"action must have shape ({self.size},), got {np.shape(action)}")
@@ -95,6 +134,20 @@ class ActionMap:
             i = N.JOINT_INDEX[j]
             ctrl[i] = a[k] * ranges[i]
             k += 1
+        for j in self.switched_apexes:
+            velocity = bool(a[k] >= 0.0)
+            world.set_clamp_mode(j, "velocity" if velocity else "position")
+            if velocity:
+                ctrl[N.APEX_VELOCITY_CTRL[j]] = a[k] * robot.clamp_max_speed
+            k += 1
+        if self.wheel_rule == "brake":
+            if hold is None:
+                raise ValueError("the brake rule needs the wheels' hold angles (start_hold)")
+            free = np.repeat(a[k:k + 2] >= 0.0, 3)
+            angle = world.data.qpos[world.wheel_qpos]
+            hold[free] = angle[free]
+            ctrl[N.WHEEL_CTRL] = np.where(free, world.data.qvel[world.wheel_dof],
+                                          -self.brake_gain * (angle - hold))
         if self.wheels:
             v = a[k:k + len(self.wheels)] * robot.wheel_max_speed
             k += len(self.wheels)
@@ -106,6 +159,19 @@ class ActionMap:
                 v = np.abs(v) if a[k] >= 0.0 else -np.abs(v)
             ctrl[N.WHEEL_CTRL.start + np.asarray(self.wheels)] = v
         return ctrl
+
+    def step_action(self, ticks: list[np.ndarray]) -> np.ndarray:
+        """The one action that stands for per-tick actions ``ticks`` held over an env step
+        (clipped to [−1, 1]): their mean; a switch takes the majority's sign (ties: ≥ 0) and the
+        mean of the ticks of that sign."""
+        mean = np.clip(np.mean(ticks, axis=0), -1.0, 1.0).astype(np.float32)
+        if self.switches:
+            arr = np.asarray(ticks, dtype=np.float64)
+            for k in self.switches:
+                on = arr[:, k] >= 0.0
+                side = on if 2 * np.count_nonzero(on) >= len(on) else ~on
+                mean[k] = np.float32(np.clip(np.mean(arr[side, k]), -1.0, 1.0))
+        return mean
 
 
 def drive_action_map(variant: str, clamp_joint: str = N.BEND_1,
@@ -126,7 +192,11 @@ def drive_action_map(variant: str, clamp_joint: str = N.BEND_1,
 
 
 def rotate_action_map(variant: str) -> ActionMap:
-    """§4.2: ``6`` joint setpoints, or ``5+1``: bend_1 in velocity mode plus five setpoints."""
+    """§4.2: ``6`` joint setpoints, ``5+1``: bend_1 in velocity mode plus five setpoints, or
+    ``6+2+2``: six setpoints, two apex switches, two wheels-free actions (module doc)."""
     if variant == "6":
         return ActionMap(variant, None, N.JOINTS, (), "none")
+    if variant == "6+2+2":
+        return ActionMap(variant, None, N.JOINTS, (), "brake", N.APEX_JOINTS,
+                         ScriptedConfig().brake_gain)
     return ActionMap(variant, N.BEND_1, tuple(j for j in N.JOINTS if j != N.BEND_1), (), "none")

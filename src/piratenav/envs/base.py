@@ -152,6 +152,8 @@ class Task(ABC, Generic[CfgT, GoalT]):
         self.goal: GoalT | None = None
         self.previous_action = np.zeros(self.action_space.shape, dtype=np.float32)
         self.distance = 0.0
+        #: Angles the braked wheels are held at (the ``brake`` wheel rule's memory, else None).
+        self.wheel_hold: np.ndarray | None = None
         self._last_front: np.ndarray | None = None
 
     # ---- what a task declares -------------------------------------------------------------
@@ -176,6 +178,7 @@ class Task(ABC, Generic[CfgT, GoalT]):
         self.world, self.sensors, self.goal = world, sensors, goal
         self.previous_action = np.zeros(self.action_space.shape, dtype=np.float32)
         self.distance = 0.0
+        self.wheel_hold = self.action_map.start_hold(world)
         self._front_site = world.sites[N.FRONT_TIP]
         self._rear_site = world.sites[N.REAR_TIP]
         self._last_front = self.front().copy()
@@ -201,7 +204,7 @@ class Task(ABC, Generic[CfgT, GoalT]):
         """Write ``action`` (normalised, clipped to [−1, 1]) to the world's ``ctrl``."""
         a = np.asarray(action, dtype=np.float32).reshape(self.action_space.shape)
         a = np.clip(np.nan_to_num(a, nan=0.0), -1.0, 1.0)
-        self._world.data.ctrl[:] = self.action_map.ctrl(a, self._world)
+        self._world.data.ctrl[:] = self.action_map.ctrl(a, self._world, self.wheel_hold)
         self.previous_action = a
 
     def observe(self, reading: SensorReading) -> dict[str, np.ndarray]:

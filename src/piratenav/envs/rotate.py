@@ -15,7 +15,10 @@ with both V's clamped (:func:`~piratenav.envs.common.clamped_halves`), without a
 ``hold_seconds`` (0.5 s): the clamped, rolled robot the next option starts from; ``thesis`` —
 |θ − θ_g| < ``tolerance_deg`` (5°, §4.2) at one step. The roll is the front's, as in the thesis,
 or both halves' with ``success_halves="both"``. Actions (§4.2): ``6`` joint setpoints, or ``5+1``:
-``bend_1`` velocity-driven (forced clamping, §6.5) and five setpoints; wheels held at 0.
+``bend_1`` velocity-driven (forced clamping, §6.5) and five setpoints, wheels held at 0; or
+``6+2+2``, which can express the scripted operator's swaps: six setpoints, a mode switch per apex
+(forced clamp or servo) and a wheels-free action per half (free or braked), see
+:mod:`piratenav.envs.actions`.
 """
 
 from __future__ import annotations
@@ -48,7 +51,7 @@ START_S = 0.1
 class RotateConfig(EnvConfig):
     """Rotate options (defaults: §4.2, §5.3, §6.5)."""
 
-    action_space: Literal["6", "5+1"] = "5+1"
+    action_space: Literal["6", "5+1", "6+2+2"] = "5+1"
     max_episode_seconds: float = Field(default=20.0, gt=0.0, le=3600.0)
     #: ``held``: the roll must stay within the tolerance, both V's clamped, this long (s).
     hold_seconds: float = Field(default=0.5, ge=0.0, le=10.0)

@@ -12,7 +12,12 @@ operator ticks of that step and clipped to [−1, 1]:
   velocity, or, while the operator holds that joint by its servo, the closing speed
   ``(target − q) / control_dt`` (the map can only close the V, never open it);
 * wheels ``a = v / wheel_max_speed`` (the ``forward`` rule drives ``|v|``; ``sign`` adds the
-  mean wheel speed's sign as the direction action).
+  mean wheel speed's sign as the direction action);
+* an apex switch ``a = v / clamp_max_speed`` while the operator drives that apex by velocity,
+  ``−1`` while it holds it by its servo; a half's wheels-free action ``+1`` while the operator
+  lets all its wheels roll freely, else ``−1`` (braked). A switch is read by its sign, so over an
+  env step it takes the majority's sign and the mean of those ticks
+  (:meth:`~piratenav.envs.actions.ActionMap.step_action`).
 
 The observations are the task's own, with ``previous_action`` the derived action of the step
 before. Each recorded episode is then replayed through ``env.step`` from its seed, and the
@@ -53,9 +58,11 @@ def demo_seed(seed: int, k: int) -> int:
     return train_seed(seed, _DEMO_RESUME, _DEMO_ENV_INDEX, k)
 
 
-def operator_action(action_map: Any, world: Any, dt: float) -> np.ndarray:
+def operator_action(action_map: Any, world: Any, dt: float, free: np.ndarray | None = None
+                    ) -> np.ndarray:
     """The normalised action ``action_map`` would need to reproduce the ``ctrl`` the operator
-    wrote for the current tick (see the module doc), clipped to [−1, 1]."""
+    wrote for the current tick (see the module doc), clipped to [−1, 1]; ``free`` (6,) the
+    operator's free-rolling wheels (the ``brake`` rule's wheels-free actions; default none)."""
     from piratenav.envs.actions import joint_ranges
     from piratenav.robot import names as N
 
@@ -75,6 +82,13 @@ def operator_action(action_map: Any, world: Any, dt: float) -> np.ndarray:
     for j in action_map.servo_joints:
         i = N.JOINT_INDEX[j]
         out.append(float(ctrl[N.SERVO_CTRL][i]) / ranges[i])
+    for j in action_map.switched_apexes:
+        velocity = world.clamp_mode(j) == "velocity"
+        out.append(float(ctrl[N.APEX_VELOCITY_CTRL[j]]) / robot.clamp_max_speed if velocity
+                   else -1.0)
+    if action_map.wheel_rule == "brake":
+        halves = np.zeros((2, 3), dtype=bool) if free is None else np.reshape(free, (2, 3))
+        out.extend(1.0 if bool(np.all(h)) else -1.0 for h in halves)
     if action_map.wheels:
         v = np.asarray(ctrl[N.WHEEL_CTRL])[list(action_map.wheels)] / robot.wheel_max_speed
         if action_map.wheel_rule == "forward":
@@ -107,19 +121,22 @@ def _make_run_class() -> type:
             super().__init__(*args, **kwargs)
             self.recording = Recording()
             self._ticks: list[np.ndarray] = []
+            self._ctl: Any = None
 
         def controller(self, order: list[int]) -> Any:
             ctl = super().controller(order)
             ctl.monitor.hooks.clear()  # one hook does the task's evaluation and the recording
             ctl.monitor.add_hook(self._tick, 1)
+            self._ctl = ctl
             return ctl
 
         def _tick(self, world: Any) -> str | None:
             task = self.env.task
-            self._ticks.append(operator_action(task.action_map, world, self.env.config.control_dt))
+            self._ticks.append(operator_action(task.action_map, world, self.env.config.control_dt,
+                                               self._ctl.free))
             if len(self._ticks) < self._every:
                 return None
-            action = np.clip(np.mean(self._ticks, axis=0), -1.0, 1.0).astype(np.float32)
+            action = task.action_map.step_action(self._ticks)
             self._ticks.clear()
             reading = self.env.sensors.read()
             self.last = task.evaluate(reading)

@@ -221,6 +221,11 @@ class World:
         return self.model.jnt_dofadr[[self.joints[w] for w in N.WHEELS]]
 
     @property
+    def wheel_qpos(self) -> np.ndarray:
+        """qpos addresses of the six wheel joints (their spin angles)."""
+        return self.model.jnt_qposadr[[self.joints[w] for w in N.WHEELS]]
+
+    @property
     def wheel_bodies(self) -> np.ndarray:
         return np.array([self.bodies[w] for w in N.WHEELS])
 
