@@ -72,15 +72,19 @@ def stance(diameter: float = 0.1) -> dict[str, float]:
 
 def action_of(env: PirateEnv, joints: dict[str, float], clamp: float, wheels: float) -> np.ndarray:
     """The normalised action with servo setpoints ``joints`` (rad; missing: 0), the forced
-    clamp velocity ``clamp`` (normalised) and every wheel at ``wheels`` (normalised)."""
+    clamp velocity ``clamp`` (normalised; a switched apex gets the same speed, wheels braked)
+    and every wheel at ``wheels`` (normalised)."""
     amap = env.task.action_map
     out: list[float] = []
     if amap.clamp_joint is not None:
         out.append(clamp)
     out += [joints.get(j, 0.0) / (math.pi if j == N.ROLL else 2.0) for j in amap.servo_joints]
+    out += [0.5 * (clamp + 1.0)] * len(amap.switched_apexes)
     out += [wheels] * len(amap.wheels)
     if amap.wheel_rule == "sign":
         out.append(1.0)
+    if amap.wheel_rule == "brake":
+        out += [-1.0, -1.0]
     return np.clip(np.array(out, np.float32), -1.0, 1.0)
 
 

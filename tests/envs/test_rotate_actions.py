@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import gymnasium as gym
 import numpy as np
 import pytest
 
 from piratenav.envs.actions import drive_action_map, rotate_action_map
-from piratenav.rl.demos import operator_action, record_demos
+from piratenav.rl.demos import demo_seed, operator_action, record_episode, replay
 from piratenav.robot import names as N
 
 
@@ -92,9 +90,16 @@ def test_step_action_majority_switches() -> None:
     assert a[6] == pytest.approx(0.5) and a[7] == -1.0 and a[8] == 1.0 and a[9] == -1.0
 
 
-def test_replayed_operator_rolls(tmp_path: Path) -> None:
-    """The operator's swaps, derived into 6+2+2 actions, roll the robot again on replay."""
-    manifest = record_demos("rotate", 1, tmp_path, seed=0, max_attempts=1,
-                            env_overrides={"action_space": "6+2+2", "success_halves": "both",
-                                           "randomize": True})
-    assert manifest["episodes"][0]["replay_success"]
+def test_replayed_operator_rolls() -> None:
+    """The operator's swaps, derived into 6+2+2 actions, roll the robot again on replay (a short
+    demonstration: a 5.5 s episode)."""
+    env = gym.make("piratenav/Rotate-v0", action_space="6+2+2", success_halves="both",
+                   randomize=True).unwrapped
+    seed = demo_seed(0, 24)
+    rec = record_episode(env, seed)
+    assert rec.success
+    actions = np.stack(rec.actions)
+    assert np.any(actions[:, 6:8] >= 0.0) and np.any(actions[:, 6:8] < 0.0)  # both apex modes
+    assert np.any(actions[:, 8:] >= 0.0)  # some wheels roll freely
+    assert replay(env, seed, actions)
+    env.close()
