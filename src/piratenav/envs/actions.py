@@ -39,8 +39,8 @@ variant    size  components
 apex torque while the other hovers on free wheels. An apex switch ``c ≥ 0`` puts that apex in
 velocity mode at ``c · clamp_max_speed`` towards closing the V (a forced clamp; its setpoint is then
 unused), ``c < 0`` makes it a position servo at its setpoint. A half's wheels-free action ``≥ 0``
-lets its wheels roll freely (each is commanded its own speed, so its motor gives no torque);
-otherwise they are braked: held at the angle where they last rolled, speed command
+lets its wheels roll freely (each is commanded the speed it has at the step's start, as the
+operator does every tick, so its motor gives next to no torque); otherwise they are braked: held at the angle where they last rolled, speed command
 ``−brake_gain · (angle − held)`` (the operator's brake). The held angles are the task's memory
 (:meth:`ActionMap.start_hold` at the start of an episode, then updated by :meth:`ActionMap.ctrl`).
 """
