@@ -53,7 +53,9 @@ RECIPES: dict[str, dict[str, Any]] = {
                     "overrides": dict(_FINE_TUNE)},
     "back-turn": {"env": {"randomize": True, "action_space": "12-signed"}, "demos": 100,
                   "overrides": dict(_FINE_TUNE)},
-    "rotate": {"env": {"randomize": True, "success_halves": "both"}, "demos": 100,
+    # ``6+2+2``: the only rotate action space that replays the operator's clamp-swap-roll moves
+    "rotate": {"env": {"randomize": True, "success_halves": "both", "action_space": "6+2+2"},
+               "demos": 100,
                "overrides": dict(_FINE_TUNE)},
     # the operator's controls replay only with a servo-held clamp joint and all six wheels
     "enter-turn": {"env": {"randomize": True, "action_space": "12", "forced_clamp": False,
