@@ -175,3 +175,46 @@ def test_every_junction_is_recognised_on_the_way_in() -> None:
     assert total > 30
     assert missed == 0
     assert wrong <= 0.05 * 4 * total
+
+
+def _closed(seed: int, loops: int) -> PipeNetwork:
+    return generate(NetworkConfig.from_options(closed=True, loops=loops, p_transversal=0.75),
+                    np.random.default_rng(seed))
+
+
+def test_a_corner_seen_from_a_tilted_camera_is_no_tee() -> None:
+    """Looking up from just past a tee's outlet, tilted 4° as the robot leaves the turn, with
+    the corner's outer wall crossing the axis just before its outlet: one corner, at its
+    vertex (the wall across the axis is no bore to judge openings by)."""
+    net = _closed(1000, 1)
+    vertex = np.array([0.75, 0.0, 0.6])
+    assert any(np.allclose(n["position"], vertex) for n in true_map(net)["nodes"]
+               if n["kind"] == "corner")
+    pts = _look(net, (0.7694, -0.0157, 0.2579), (-0.0397, -0.0542, 0.9977),
+                (-0.9991, 0.0171, -0.0388))
+    seen = detect_junction(pts, np.array([0.75, 0.0, 0.0]), (0, 0, 1), 0.257, Catalogue())
+    assert seen is not None and seen.kind == "corner" and seen.outlets == ((1, 0, 0),)
+    assert np.allclose(seen.centre, vertex)
+
+
+def test_a_reducer_ahead_of_the_camera_is_no_opening() -> None:
+    """In a reducer (wide to nominal) climbing to a tee 0.58 m ahead: the wide wall at the
+    camera does not open against the narrower bore far ahead; nothing nearer than that tee."""
+    net = _closed(1007, 2)
+    tee = np.array([0.75, 0.0, 1.05])
+    assert any(np.allclose(n["position"], tee) for n in true_map(net)["nodes"]
+               if n["kind"] == "tee")
+    pts = _look(net, (0.781, 0.011, 0.4707), (-0.0409, 0.0137, 0.9991), (-0.9978, -0.0521, -0.0402))
+    seen = detect_junction(pts, np.array([0.75, 0.0, 0.0]), (0, 0, 1), 0.4697, Catalogue())
+    assert seen is None or np.allclose(seen.centre, tee)
+
+
+def test_frontier_explores_downwards_first() -> None:
+    """Of two unexplored outlets, the lower: the way back then climbs into the tee."""
+    m = TopoMap()
+    start = m.add_node("end", np.zeros(3), [(1, 0, 0)])
+    tee, _ = m.observe(start, (1, 0, 0), Detection("tee", np.array([0.75, 0, 0]),
+                                                    ((0, 0, 1), (0, 0, -1))))
+    ex = FrontierExplorer.__new__(FrontierExplorer)
+    ex.map = m
+    assert ex.choose(tee, (-1, 0, 0)) == (0, 0, -1)

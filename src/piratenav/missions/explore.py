@@ -36,6 +36,9 @@ __all__ = ["ExploreOutcome", "FrontierExplorer", "View"]
 #: Decide on a junction once its centre is this close ahead of the camera (m): nearer, every
 #: opening fills enough pixels.
 DECIDE_WITHIN = 0.3
+#: A corner only this close: farther, a tee's opening on the camera's side of the axis (the
+#: camera rides a few centimetres off it) can fill too few pixels, and the tee looks like one.
+CORNER_WITHIN = 0.22
 #: Cosine of the largest angle between the camera and the pipe axis at which it looks.
 LOOKING_ALONG = 0.97
 #: Stop reasons the explorer recovers from (backs up, tries again).
@@ -102,7 +105,7 @@ class FrontierExplorer:
             if seen is None:
                 return None
             ahead = float(np.dot(seen.centre - node.position, t)) - cam_a
-            if ahead > DECIDE_WITHIN:
+            if ahead > (CORNER_WITHIN if seen.kind == "corner" else DECIDE_WITHIN):
                 return None
             found.append(seen)
             # decide when two looks in a row agree (a glimpse of a wall is no opening)
@@ -131,7 +134,9 @@ class FrontierExplorer:
         """The outlet to take at ``node`` (None: nothing left to explore that can be reached)."""
         first = [p for p in self._options(node, entry) if node.ports[p] is None]
         if first:
-            return first[0]
+            # downwards first: the way back then climbs, and turning down into a vertical
+            # pipe is where the robot slides
+            return min(first, key=lambda p: p[2])
         # shortest way on the map to a junction with an unexplored outlet
         queue: list[tuple[float, int, int, Dir, Dir | None]] = []
         tie = 0

@@ -156,10 +156,14 @@ def detect_junction(points: np.ndarray, origin: np.ndarray, travel: Dir, ahead_o
     if open_pts.any():
         # again against the bore just before the first opening (not the one at the camera)
         first = float(np.min(a[open_pts.any(axis=0)]))
-        before = front & (a > first - 0.1) & (a < first - 0.02)
+        # a wall crossing the axis there (a corner's outer wall) is no bore
+        before = front & (a > first - 0.1) & (a < first - 0.02) & (rho > 0.8 * radius)
         if before.sum() >= min_points:
             bore = float(np.median(rho[before]))
-            open_pts = _open_points(reach, rho, slab, front, bore - 0.002, bore)
+            again = _open_points(reach, rho, slab, front, bore - 0.002, bore)
+            # nothing opens before the first opening: a wider pipe there (a reducer) has a
+            # bore of its own
+            open_pts = again & (open_pts | (a >= first)[None, :])
     counts = open_pts.sum(axis=1)
     if counts.max() < min_points:
         return None
