@@ -1,13 +1,15 @@
 """Frontier exploration of fresh closed networks (§5.3.4): explored %, sim time, recoveries,
-map errors; writes results/explore.md and results/explore.json.
+map errors; writes OUT.md and OUT.json (default results/explore).
 
 Usage: PYTHONPATH=src python benchmarks/explore_table.py --networks 8 --max-sim-time 400
+       PYTHONPATH=src python benchmarks/explore_table.py --networks 30 --out results/explore_30
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import time
 
@@ -23,8 +25,10 @@ def main() -> None:
     ap.add_argument("--networks", type=int, default=8)
     ap.add_argument("--max-sim-time", type=float, default=400.0)
     ap.add_argument("--first-seed", type=int, default=1000)
+    ap.add_argument("--out", default="results/explore", help="OUT.md and OUT.json to write")
     args = ap.parse_args()
     rows = []
+    load_before = os.getloadavg()[0]
     t0 = time.perf_counter()
     for k in range(args.networks):
         seed = args.first_seed + k
@@ -32,31 +36,45 @@ def main() -> None:
         net = generate(NetworkConfig.from_options(closed=True, loops=loops, p_transversal=0.75),
                        np.random.default_rng(seed))
         result, _ = run_explore(net, seed=seed, max_sim_time=args.max_sim_time)
-        row = {"seed": seed, "loops": loops, **result.to_dict()}
+        row = {"seed": seed, "loops": loops, **result.to_dict(),
+               "last_event": result.log[-1] if result.log else ""}
         row.pop("visited")
         rows.append(row)
         print(json.dumps({k: v for k, v in row.items() if k != "map"}), flush=True)
     wall = time.perf_counter() - t0
     cmd = (f"PYTHONPATH=src python benchmarks/explore_table.py --networks {args.networks} "
-           f"--max-sim-time {args.max_sim_time:g} --first-seed {args.first_seed}")
+           f"--max-sim-time {args.max_sim_time:g} --first-seed {args.first_seed}"
+           + ("" if args.out == "results/explore" else f" --out {args.out}"))
     summary = {"command": cmd, "networks": len(rows),
                "mean_explored_percent": round(float(np.mean([r["explored_percent"] for r in rows])), 2),
                "maps_correct": sum(r["map_correct"] for r in rows), "wall_time": round(wall, 1),
+               "mean_sim_time": round(float(np.mean([r["sim_time"] for r in rows])), 1),
+               "recoveries": sum(r["recoveries"] for r in rows),
+               "load_average": [round(load_before, 1), round(os.getloadavg()[0], 1)],
                "machine": f"{platform.processor() or platform.machine()}, Python {platform.python_version()}"}
-    with open("results/explore.json", "w") as f:
+    met = (summary["mean_explored_percent"] >= 90.0
+           and summary["maps_correct"] >= 7 / 8 * summary["networks"])
+    with open(f"{args.out}.json", "w") as f:
         json.dump({"summary": summary, "runs": rows}, f, indent=1)
     lines = ["# Frontier exploration of closed networks", "",
              "Fresh closed networks (`closed=True`, loops alternating 1/2, `p_transversal=0.75`, §5.3.4),",
              "explored by the frontier explorer through the robot's sensors only (`piratenav.missions`).",
-             "", f"Reproduce: `{cmd}`  ", f"Machine: {summary['machine']}; wall time {summary['wall_time']} s.", "",
+             "", f"Reproduce: `{cmd}`  ", f"Machine: {summary['machine']}; wall time {summary['wall_time']} s "
+             f"(1-minute load average {summary['load_average'][0]} at the start, "
+             f"{summary['load_average'][1]} at the end).", "",
              f"Mean explored: {summary['mean_explored_percent']}%; correct maps: "
-             f"{summary['maps_correct']}/{summary['networks']}.", "",
-             "| seed | loops | explored % | sim time (s) | recoveries | end | map errors |",
-             "|---|---|---|---|---|---|---|"]
+             f"{summary['maps_correct']}/{summary['networks']}; mean sim time "
+             f"{summary['mean_sim_time']} s; recoveries {summary['recoveries']} in all.", "",
+             f"Targets (≥ 90% visited on average, a correct map on ≥ 7 in 8 networks): "
+             f"**{'met' if met else 'not met'}**.", "",
+             "| seed | loops | explored % | sim time (s) | recoveries | end | last event | map errors |",
+             "|---|---|---|---|---|---|---|---|"]
     for r in rows:
+        last = "" if r["reason"] == "explored" else r["last_event"]
         lines.append(f"| {r['seed']} | {r['loops']} | {r['explored_percent']} | {r['sim_time']} | "
-                     f"{r['recoveries']} | {r['reason']} | {'; '.join(r['map_errors']) or 'none'} |")
-    with open("results/explore.md", "w") as f:
+                     f"{r['recoveries']} | {r['reason']} | {last} | "
+                     f"{'; '.join(r['map_errors']) or 'none'} |")
+    with open(f"{args.out}.md", "w") as f:
         f.write("\n".join(lines) + "\n")
 
 

@@ -5,8 +5,9 @@ The explorer sees the network only through a :class:`~piratenav.missions.robot_v
 (camera, joints, wheels, odometry; commands along legs it builds from its map). From the start
 port it drives on; when the camera shows a junction ahead (:func:`detect_junction`) it stops,
 maps it (a new node, or a node it mapped before: a loop closes) and picks the outlet to take:
-an unexplored one if the junction has one, else the first step of the shortest way on the map
-(no turning back, never into the pipe to the start port) to a junction that has one. Stuck
+an unexplored one if the junction has one (the lowest first), else the first step of the
+shortest way on the map (no turning back, never into the pipe to the start port) to a junction
+that has one. Stuck
 (jammed, slipping, sliding back) it backs up and tries the same leg again, a few times.
 """
 
