@@ -208,13 +208,3 @@ def test_a_reducer_ahead_of_the_camera_is_no_opening() -> None:
     seen = detect_junction(pts, np.array([0.75, 0.0, 0.0]), (0, 0, 1), 0.4697, Catalogue())
     assert seen is None or np.allclose(seen.centre, tee)
 
-
-def test_frontier_explores_downwards_first() -> None:
-    """Of two unexplored outlets, the lower: the way back then climbs into the tee."""
-    m = TopoMap()
-    start = m.add_node("end", np.zeros(3), [(1, 0, 0)])
-    tee, _ = m.observe(start, (1, 0, 0), Detection("tee", np.array([0.75, 0, 0]),
-                                                    ((0, 0, 1), (0, 0, -1))))
-    ex = FrontierExplorer.__new__(FrontierExplorer)
-    ex.map = m
-    assert ex.choose(tee, (-1, 0, 0)) == (0, 0, -1)

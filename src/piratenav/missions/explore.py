@@ -5,9 +5,8 @@ The explorer sees the network only through a :class:`~piratenav.missions.robot_v
 (camera, joints, wheels, odometry; commands along legs it builds from its map). From the start
 port it drives on; when the camera shows a junction ahead (:func:`detect_junction`) it stops,
 maps it (a new node, or a node it mapped before: a loop closes) and picks the outlet to take:
-an unexplored one if the junction has one (the lowest first), else the first step of the
-shortest way on the map (no turning back, never into the pipe to the start port) to a junction
-that has one. Stuck
+an unexplored one if the junction has one, else the first step of the shortest way on the map
+(no turning back, never into the pipe to the start port) to a junction that has one. Stuck
 (jammed, slipping, sliding back) it backs up and tries the same leg again, a few times.
 """
 
@@ -135,9 +134,7 @@ class FrontierExplorer:
         """The outlet to take at ``node`` (None: nothing left to explore that can be reached)."""
         first = [p for p in self._options(node, entry) if node.ports[p] is None]
         if first:
-            # downwards first: the way back then climbs, and turning down into a vertical
-            # pipe is where the robot slides
-            return min(first, key=lambda p: p[2])
+            return first[0]
         # shortest way on the map to a junction with an unexplored outlet
         queue: list[tuple[float, int, int, Dir, Dir | None]] = []
         tie = 0
