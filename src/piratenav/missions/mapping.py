@@ -167,6 +167,13 @@ def detect_junction(points: np.ndarray, origin: np.ndarray, travel: Dir, ahead_o
     counts = open_pts.sum(axis=1)
     if counts.max() < min_points:
         return None
+    # the nearest junction only: its openings start where a side's third open point lies and
+    # span at most a smooth corner's outlet; the next junction's lie beyond
+    starts = [float(np.sort(a[open_pts[j]])[2]) for j in range(len(sides)) if counts[j] >= min_points]
+    open_pts = open_pts & (a < min(starts) + catalogue.bend_radius + radius + 0.05)[None, :]
+    counts = open_pts.sum(axis=1)
+    if counts.max() < min_points:
+        return None
     far_a = max(float(np.max(a[open_pts[j]])) for j in range(len(sides)) if counts[j] >= min_points)
     # an outlet opens beside the junction: stray glimpses far before it do not count
     beside = (a > far_a - 2.0 * radius - 0.03)[None, :] & open_pts
