@@ -208,3 +208,17 @@ def test_a_reducer_ahead_of_the_camera_is_no_opening() -> None:
     seen = detect_junction(pts, np.array([0.75, 0.0, 0.0]), (0, 0, 1), 0.4697, Catalogue())
     assert seen is None or np.allclose(seen.centre, tee)
 
+
+
+def test_a_longitudinal_tee_before_a_corner_is_seen_without_the_corner() -> None:
+    """A longitudinal tee (its branch up) with a corner 0.6 m past it turning up as well: the
+    tee is the junction ahead; the corner's outlet, seen through the run, is not its branch."""
+    net = _closed(1014, 1)
+    tee = np.array([0.75, 0.0, 0.0])
+    assert any(np.allclose(n["position"], tee) for n in true_map(net)["nodes"]
+               if n["kind"] == "tee")
+    for x, off in ((0.45, (0.0, 0.02, -0.015)), (0.5, (0.0, -0.01, -0.02))):
+        pts = _look(net, np.array([x, 0.0, 0.0]) + np.array(off), (1.0, 0.0, 0.0))
+        seen = detect_junction(pts, np.zeros(3), (1, 0, 0), x, Catalogue())
+        assert seen is not None and seen.kind == "tee", (x, seen)
+        assert np.allclose(seen.centre, tee) and set(seen.outlets) == {(1, 0, 0), (0, 0, 1)}
