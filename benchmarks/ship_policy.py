@@ -309,11 +309,18 @@ def card_md(card: dict[str, Any]) -> str:
         "log-likelihood of the operator's action under the policy's Gaussian; the value head "
         "regresses the demonstrations' returns).")
     tr = card.get("training") or {}
-    lines.append(
-        f"3. PPO from the cloned weights: this model is the one at **{card['timesteps']:,} PPO "
-        f"steps**, {card['wall_time'] / 60:.1f} min of training wall time on {card['machine']}"
-        + (f" (training episodes' success {_pct(tr.get('success_rate'))} over "
-           f"{tr.get('episodes')} episodes)" if tr else "") + ".")
+    if card["timesteps"]:
+        lines.append(
+            f"3. PPO from the cloned weights: this model is the one at **{card['timesteps']:,} "
+            f"PPO steps**, {card['wall_time'] / 60:.1f} min of training wall time on "
+            f"{card['machine']}"
+            + (f" (training episodes' success {_pct(tr.get('success_rate'))} over "
+               f"{tr.get('episodes')} episodes)" if tr else "") + ".")
+    else:
+        lines.append(
+            f"3. **No PPO step**: this model is the cloned start ({card['wall_time'] / 60:.1f} "
+            f"min of cloning on {card['machine']}); PPO from it did worse on the selection "
+            "seeds (below).")
     if card.get("selection"):
         sel = card["selection"]
         lines.append(
