@@ -11,7 +11,15 @@ import pytest
 
 import piratenav
 from piratenav.errors import InputError
-from piratenav.tasks import AGENTS, TASKS, agent_task, task, task_of_env
+from piratenav.tasks import (
+    AGENTS,
+    TASKS,
+    TOP_LEVEL,
+    TRAIN_AGENTS,
+    agent_task,
+    task,
+    task_of_env,
+)
 
 
 @pytest.mark.parametrize("row", TASKS, ids=lambda t: t.agent)
@@ -54,8 +62,20 @@ def test_unknown_keys_name_the_field_and_list_the_agents() -> None:
     assert err.value.field == "task"
     assert "clamp-drive, enter-turn, back-turn, rotate" in str(err.value)
     with pytest.raises(InputError, match=r"^agent: unknown agent 'ClampDrive'; allowed: "
-                                         r"clamp-drive, enter-turn, back-turn, rotate$"):
+                                         r"clamp-drive, enter-turn, back-turn, rotate, "
+                                         r"traverse$"):
         agent_task("ClampDrive")
+
+
+def test_the_top_level_trains_like_a_task_but_is_no_row_of_the_table() -> None:
+    assert TOP_LEVEL not in TASKS and TRAIN_AGENTS == (*AGENTS, "traverse")
+    for key in TOP_LEVEL.spellings:
+        assert task(key) is TOP_LEVEL
+    assert agent_task("traverse") is TOP_LEVEL
+    assert TOP_LEVEL.load("env").__name__ == "TraverseEnv"
+    assert callable(TOP_LEVEL.load("baseline")) and TOP_LEVEL.load("config").__name__ == \
+        "TraverseConfig"
+    assert piratenav.TOP_LEVEL_ENV == (TOP_LEVEL.env_id, TOP_LEVEL.env)
 
 
 def test_task_of_env_sees_through_wrappers() -> None:

@@ -1,12 +1,12 @@
 """piratenav: simulator and hierarchical RL navigation for PIRATE-like pipe-inspection robots."""
 
-from piratenav.tasks import TASKS
+from piratenav.tasks import TASKS, TOP_LEVEL
 
 __version__ = "0.1.0"
 
 #: The top level's environment (§4.4): Gymnasium id and ``module:class``. Not a row of the
 #: task table: it runs the tasks' policies as options.
-TOP_LEVEL_ENV = ("piratenav/Traverse-v0", "piratenav.hierarchy.traverse_env:TraverseEnv")
+TOP_LEVEL_ENV = (TOP_LEVEL.env_id, TOP_LEVEL.env)
 
 
 def _register_envs() -> None:

@@ -1,11 +1,15 @@
 """The one table of the four sub-policy tasks (§4.1 fig. 4.1, §5.3): every spelling of a task and
-where its pieces live.
+where its pieces live; and the top level (§4.4), the fifth trainable agent.
 
 A task goes by four names — the agent name of training and the CLI (``clamp-drive``), the class
 stem (``ClampDrive``), the Gymnasium id (``piratenav/ClampDrive-v0``) and the hierarchy's option
 name (``clamp_drive``) — and :func:`task` finds its row from any of them. The row's other fields
 are ``"module:attribute"`` references, imported only by :meth:`TaskSpec.load`, so reading the
 table (and ``import piratenav``, which registers the ids with Gymnasium) loads no simulator.
+
+:data:`TOP_LEVEL` is not a row of :data:`TASKS` (it has no option of its own: its env runs the
+tasks' policies as options), but it trains, evaluates and ships like one: :data:`TRAINABLE` and
+:data:`TRAIN_AGENTS` hold all five, and :func:`task` / :func:`agent_task` find it too.
 """
 
 from __future__ import annotations
@@ -75,7 +79,21 @@ TASKS: tuple[TaskSpec, ...] = (
 #: The agent names, in table order.
 AGENTS: tuple[str, ...] = tuple(t.agent for t in TASKS)
 
-_BY_KEY: dict[str, TaskSpec] = {key: t for t in TASKS for key in t.spellings}
+#: The top level (§4.4): its action picks an option and its subgoal, one env step per option;
+#: its "baseline" is the rules walker's choice expressed as that action.
+TOP_LEVEL = TaskSpec(
+    agent="traverse", name="Traverse", env_id="piratenav/Traverse-v0", option="traverse",
+    env="piratenav.hierarchy.traverse_env:TraverseEnv",
+    config="piratenav.hierarchy.traverse_env:TraverseConfig",
+    task="piratenav.hierarchy.traverse:TopLevel",
+    baseline="piratenav.hierarchy.traverse_env:rules_action", default_model="old-cnn",
+    summary="pick the option and its subgoal along a planned route (§4.4, §5.3.4)")
+
+#: Every agent that trains: the four tasks, then the top level.
+TRAINABLE: tuple[TaskSpec, ...] = (*TASKS, TOP_LEVEL)
+TRAIN_AGENTS: tuple[str, ...] = tuple(t.agent for t in TRAINABLE)
+
+_BY_KEY: dict[str, TaskSpec] = {key: t for t in TRAINABLE for key in t.spellings}
 
 
 def task(key: str, field: str = "task") -> TaskSpec:
@@ -84,8 +102,8 @@ def task(key: str, field: str = "task") -> TaskSpec:
     try:
         return _BY_KEY[key]
     except (KeyError, TypeError):
-        raise InputError(field, f"unknown task {key!r}; allowed: {', '.join(AGENTS)} "
-                                f"(or {', '.join(t.name for t in TASKS)}, their Gymnasium ids "
+        raise InputError(field, f"unknown task {key!r}; allowed: {', '.join(TRAIN_AGENTS)} "
+                                f"(or {', '.join(t.name for t in TRAINABLE)}, their Gymnasium ids "
                                 f"or option names)") from None
 
 
@@ -94,7 +112,7 @@ def agent_task(agent: str, field: str = "agent") -> TaskSpec:
     :class:`InputError` on ``field`` listing the agent names otherwise."""
     row = _BY_KEY.get(agent) if isinstance(agent, str) else None
     if row is None or row.agent != agent:
-        raise InputError(field, f"unknown agent {agent!r}; allowed: {', '.join(AGENTS)}")
+        raise InputError(field, f"unknown agent {agent!r}; allowed: {', '.join(TRAIN_AGENTS)}")
     return row
 
 

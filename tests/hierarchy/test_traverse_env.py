@@ -15,6 +15,7 @@ from piratenav.hierarchy.traverse_env import (
     TraverseConfig,
     TraverseEnv,
     require_top_policy,
+    rules_action,
     subgoal_value,
 )
 
@@ -27,11 +28,6 @@ def _subgoal_slot(env: TraverseEnv) -> int:
     bend = env._bends[env._next_bend()]
     goal = subgoal_of(env.top.ctl.world.network, bend)
     return goal if isinstance(goal, int) else (6 if goal == "left" else 7)
-
-
-def _roll_slot(env: TraverseEnv) -> int:
-    roll = env.top.ctl.required_roll(env._bends[env._next_bend()])
-    return int(round((roll + np.pi) / (np.pi / 4))) % 8
 
 
 def test_the_env_passes_gymnasiums_checker() -> None:
@@ -52,31 +48,43 @@ def test_the_same_seed_gives_the_same_network_and_observation() -> None:
     assert ic["network_seed"] != ia["network_seed"]
 
 
-def test_driving_rolling_and_turning_by_the_route_reaches_the_target_with_rewards() -> None:
+def test_the_rules_walkers_decisions_reach_the_target_with_rewards() -> None:
     env = TraverseEnv(**SMALL)
     env.reset(seed=3)
-    total, rewards, info = 0.0, [], {}
+    total, rewards, info, picked = 0.0, [], {}, []
     for _ in range(30):
-        if env._turning():
-            action = [3, 0]
-        elif env._next_bend() < len(env._bends) and env.top.ctl.tip_s >= \
-                env._stops[env._next_bend()] - 0.02:
-            bend = env._bends[env._next_bend()]
-            if not env.top.ctl.roll_ok(env.top.ctl.required_roll(bend)):
-                action = [1, _roll_slot(env)]
-            else:
-                action = [2, _subgoal_slot(env)]
-        else:
-            action = [0, 0]
-        _, r, term, trunc, info = env.step(np.array(action))
+        action = rules_action(env)
+        picked.append(OPTION_NAMES[int(action[0])])
+        _, r, term, trunc, info = env.step(action)
         rewards.append(r)
         total += r
         if term or trunc:
             break
     assert info["success"] and info["reason"] == "reached target"
+    assert "failure" not in info and info["distance"] > 1.0
     assert rewards[-1] > 5.0  # the target's reward
     assert env._cleared == len(env._bends)
     assert total > 10.0
+    assert picked[0] == "clamp_drive" and picked.count("enter_turn") == len(env._bends)
+
+
+def test_the_walker_backs_up_after_an_option_that_failed_and_rolls_once() -> None:
+    env = TraverseEnv(**SMALL)
+    env.reset(seed=3)
+    env._last_ok, env.last_option = 0.0, "clamp_drive"
+    assert OPTION_NAMES[int(rules_action(env)[0])] == "back_up"
+    env.last_option = "back_up"  # backed up: the walker goes on
+    assert OPTION_NAMES[int(rules_action(env)[0])] == "clamp_drive"
+    env._last_ok = 1.0
+    env.step(rules_action(env))  # to the stop point before the first bend
+    bend = env._bends[0]
+    if not env.top.ctl.roll_ok(env.top.ctl.required_roll(bend)):
+        assert OPTION_NAMES[int(rules_action(env)[0])] == "rotate"
+    env.last_option = "rotate"  # rolled once: enter, even if the slot is a little off
+    action = rules_action(env)
+    assert OPTION_NAMES[int(action[0])] == "enter_turn"
+    goal = subgoal_of(env.top.ctl.world.network, bend)
+    assert subgoal_value("enter_turn", int(action[1])) == goal
 
 
 def test_a_turn_subgoal_off_the_route_ends_the_episode_with_the_penalty() -> None:
@@ -88,6 +96,7 @@ def test_a_turn_subgoal_off_the_route_ends_the_episode_with_the_penalty() -> Non
     wrong = 6 if right == 7 else 7 if right == 6 else 6
     _, r, term, _, info = env.step(np.array([2, wrong]))
     assert term and info["reason"] == "left the route" and r <= env.config.penalty
+    assert info["failure"] == "left the route"
 
 
 def test_an_option_that_cannot_start_costs_a_little_and_runs_nothing() -> None:
@@ -112,8 +121,20 @@ def test_subgoal_slots_and_config_checks() -> None:
         TraverseConfig(options="magic")  # type: ignore[arg-type]
     with pytest.raises(InputError, match="segments"):
         TraverseConfig(segments=0)
-    with pytest.raises(InputError, match="--top"):
-        require_top_policy()  # no trained top level ships yet
+    with pytest.raises(InputError, match=r"^bends: unknown option for TraverseConfig; allowed: "):
+        TraverseConfig.from_options({"bends": 3})
+    with pytest.raises(InputError, match="^bends: "):
+        TraverseEnv(bends=3)
+    assert TraverseConfig.from_options({"segments": 2}) == TraverseConfig(segments=2)
+
+
+def test_the_shipped_top_level_is_found_or_named_missing(tmp_path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    from piratenav import policies
+
+    assert require_top_policy() == policies.policy_dir("traverse") / "model.zip"
+    monkeypatch.setattr(policies, "ROOT", tmp_path)
+    with pytest.raises(InputError, match="^--top: learned: no trained top-level policy ships"):
+        require_top_policy()
 
 
 def test_ppo_trains_on_it_for_a_few_steps() -> None:

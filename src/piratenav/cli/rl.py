@@ -1,6 +1,7 @@
-"""``piratenav train | eval | export | plot | demos``: PPO training of a sub-policy (from carried
-weights, through a curriculum, after cloning demonstrations), its evaluation, its ONNX export,
-its plots, and the operator's demonstrations (piratenav.rl)."""
+"""``piratenav train | eval | export | plot | demos``: PPO training of a sub-policy or of the top
+level (agent ``traverse``; from carried weights, through a curriculum, after cloning
+demonstrations), its evaluation, its ONNX export, its plots, and the operator's (for the top
+level: the rules walker's) demonstrations (piratenav.rl)."""
 
 from __future__ import annotations
 
@@ -40,7 +41,7 @@ def _same_agent(given: str | None, agent: str, source: str) -> None:
 
 def _cmd_train(args: argparse.Namespace) -> int:
     from piratenav.rl.config import load_config, make_config
-    from piratenav.tasks import AGENTS
+    from piratenav.tasks import TRAIN_AGENTS as AGENTS
     from piratenav.rl.train import CONFIG as RUN_CONFIG
     from piratenav.rl.train import train
 
@@ -152,7 +153,8 @@ def add_parsers(sub: Any, parser_class: type[argparse.ArgumentParser]) -> None:
     from piratenav.rl.config import AGENTS
 
     agents = ", ".join(AGENTS)
-    tr = sub.add_parser("train", help="train a sub-policy with PPO (checkpoints, resume, logs)")
+    tr = sub.add_parser("train", help="train a sub-policy or the top level (traverse) with PPO "
+                                      "(checkpoints, resume, logs)")
     tr.add_argument("agent", nargs="?", type=agent_name,
                     help=f"one of {agents} (default with --config: the file's)")
     tr.add_argument("--config", type=Path, metavar="FILE",
@@ -180,8 +182,9 @@ def add_parsers(sub: Any, parser_class: type[argparse.ArgumentParser]) -> None:
     tr.add_argument("--no-progress", action="store_true", help="no progress bar")
     tr.set_defaults(func=_cmd_train)
 
-    de = sub.add_parser("demos", help="record the scripted operator's successful episodes in a "
-                                      "task's own observation and action space")
+    de = sub.add_parser("demos", help="record the scripted operator's (traverse: the rules "
+                                      "walker's) successful episodes in a task's own "
+                                      "observation and action space")
     de.add_argument("agent", type=agent_name, help=f"one of {agents}")
     de.add_argument("--episodes", type=positive_int, required=True,
                     help="successful episodes to record")

@@ -50,6 +50,8 @@ def _cmd_traverse(args: argparse.Namespace) -> int:
     check_clamping_range(net)
     if args.top == "learned":
         require_top_policy()
+    elif args.sample:
+        raise InputError("--sample", "samples the learned top level's actions; give --top learned")
     if args.to is not None:
         if not 0 <= args.to < len(net.elements) or net.elements[args.to].kind != "straight":
             raise InputError("--to", f"must be a straight element of the network (0-"
@@ -68,7 +70,7 @@ def _cmd_traverse(args: argparse.Namespace) -> int:
         result = run_learned_top(net, require_top_policy(), seed=args.seed, target=args.to,
                                  options=args.options, fallback=not args.no_fallback,
                                  max_sim_time=args.max_sim_time, on_frame=hook,
-                                 frame_every=args.frame_every)
+                                 frame_every=args.frame_every, deterministic=not args.sample)
     else:
         registry = build_registry(learned=args.options == "learned")
         result = run_hierarchy(net, target=args.to, seed=args.seed, registry=registry,
@@ -94,7 +96,11 @@ def add_parsers(sub: Any, parser_class: type[argparse.ArgumentParser]) -> None:
     p.add_argument("--to", type=int, metavar="ELEMENT",
                    help="target straight (default: the last straight added, §5.2)")
     p.add_argument("--top", choices=("rules", "learned"), default="rules",
-                   help="top level: the route-walking rules (default) or a trained policy")
+                   help="top level: the route-walking rules (default) or the shipped trained "
+                        "policy (agent traverse)")
+    p.add_argument("--sample", action="store_true",
+                   help="--top learned: sample the option and subgoal from the policy (seeded "
+                        "by --seed) instead of taking the most likely ones")
     p.add_argument("--options", choices=("learned", "scripted"), default="learned",
                    help="learned options where a policy ships, scripted elsewhere (default); "
                         "or the scripted moves only")

@@ -30,6 +30,11 @@ start; ``penalty`` and the episode's end for leaving the route (a turn subgoal t
 another outlet, a wrong branch, a fall) or getting stuck (``max_failures`` options in a row
 that failed or could not start). Scenario (§5.3.4): ``segments`` = 5, half the bends tees, every tee transversal,
 a fresh network from every reset's seed.
+
+:func:`rules_action` is the rules walker's decision in the env's current state (it reads the
+route, which the policy does not see): the demonstrations of ``piratenav demos traverse`` and
+the top level's scripted baseline. The trained policy ships as agent ``traverse``
+(``piratenav train traverse``); :func:`run_learned_top` drives a network with it.
 """
 
 from __future__ import annotations
@@ -45,7 +50,7 @@ from gymnasium import spaces
 from piratenav import TOP_LEVEL_ENV
 from piratenav.errors import InputError
 
-#: The Gymnasium id and the agent name a trained top-level policy would ship under.
+#: The Gymnasium id and the agent name the trained top-level policy ships under.
 ENV_ID = TOP_LEVEL_ENV[0]
 TOP_AGENT = "traverse"
 #: The options the action picks, in action order.
@@ -61,7 +66,7 @@ STATE_BOUND = 100.0
 
 def require_top_policy() -> Any:
     """The shipped top-level policy's path; an :class:`InputError` on ``--top`` when none
-    ships (the top level of Traverse-v0 is not trained yet)."""
+    ships."""
     from piratenav import policies
 
     path = policies.policy_dir(TOP_AGENT) / "model.zip"
@@ -107,6 +112,17 @@ class TraverseConfig:
     max_options: int = 60
     max_sim_time: float | None = None
 
+    @classmethod
+    def from_options(cls, options: dict[str, Any]) -> TraverseConfig:
+        """The config from ``gym.make`` keyword arguments; an :class:`InputError` naming an
+        unknown option or a bad value."""
+        names = sorted(f.name for f in fields(cls))
+        for key in options:
+            if key not in names:
+                raise InputError(key, f"unknown option for {cls.__name__}; allowed: "
+                                      f"{', '.join(names)}")
+        return cls(**options)
+
     def __post_init__(self) -> None:
         if self.options not in ("learned", "scripted"):
             raise InputError("options", f"must be learned or scripted, got {self.options!r}")
@@ -123,6 +139,7 @@ class TraverseEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     metadata = {"render_modes": []}
 
     def __init__(self, config: TraverseConfig | None = None, **overrides: Any) -> None:
+        TraverseConfig.from_options(overrides)  # an unknown option: one line naming it
         self.config = replace(config or TraverseConfig(), **overrides)
         from piratenav.hierarchy.options import build_registry
 
@@ -134,6 +151,13 @@ class TraverseEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             "state": spaces.Box(-STATE_BOUND, STATE_BOUND, (n_state,), dtype=np.float32)})
         self.top: Any = None
         self._last_ok = 1.0
+        #: The option the last step picked (None at the start of an episode).
+        self.last_option: str | None = None
+
+    @property
+    def network(self) -> Any:
+        """The current episode's pipe network."""
+        return self.start["network"]
 
     # ---- episode -------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -177,6 +201,7 @@ class TraverseEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._failures = 0
         self._options = 0
         self._last_ok = 1.0
+        self.last_option = None
         try:
             ctl.begin()
         except RunStopped as stop:  # pragma: no cover - a fresh network settles
@@ -195,6 +220,7 @@ class TraverseEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         info: dict[str, Any] = {"option": option, "subgoal": subgoal_value(option, k)}
         reward, terminated = 0.0, False
         self._options += 1
+        self.last_option = option
         try:
             ran = self._run(option, k, info)
         except RunStopped as stop:
@@ -222,6 +248,9 @@ class TraverseEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
                 info["reason"] = "stuck"
                 terminated = True
         info["success"] = info.get("reason") == "reached target"
+        info["distance"] = float(ctl.monitor.distance)
+        if terminated and not info["success"]:
+            info["failure"] = info.get("reason", "")
         truncated = not terminated and self._options >= c.max_options
         return self._obs(), float(reward), terminated, truncated, info
 
@@ -344,15 +373,53 @@ class TraverseEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.top = None
 
 
+def _slot(option: str, value: float | int | str | None) -> int:
+    """The action slot whose :func:`subgoal_value` is ``value`` (the nearest roll)."""
+    if option == "rotate":
+        return int(round((float(value) + math.pi) / (math.pi / 4))) % 8  # type: ignore[arg-type]
+    if option == "enter_turn":
+        return value if isinstance(value, int) else (6 if value == "left" else 7)
+    return 0
+
+
+def rules_action(env: TraverseEnv) -> np.ndarray:
+    """The rules walker's decision (:class:`~piratenav.hierarchy.traverse.TopLevel`) as an
+    action of ``env`` in its current state: back up after an option that failed; finish a
+    turn entered; at the stop point before a bend roll to the roll it asks for (once: the
+    slot nearest that roll), then enter it with the subgoal that selects the route's outlet
+    (:func:`~piratenav.hierarchy.traverse.subgoal_of`); else drive on. It reads the route —
+    what the policy learns to do from its observation alone."""
+    from piratenav.hierarchy.traverse import subgoal_of
+
+    ctl = env.top.ctl
+    if env._last_ok == 0.0 and env.last_option != "back_up":
+        return np.array([OPTION_NAMES.index("back_up"), 0])
+    if env._turning():
+        return np.array([OPTION_NAMES.index("back_turn"), 0])
+    i = env._next_bend()
+    if i < len(env._bends) and ctl.tip_s >= env._stops[i] - 0.02:
+        bend = env._bends[i]
+        roll = ctl.required_roll(bend)
+        if not ctl.roll_ok(roll) and env.last_option != "rotate":
+            return np.array([OPTION_NAMES.index("rotate"), _slot("rotate", roll)])
+        goal = subgoal_of(ctl.world.network, bend)
+        return np.array([OPTION_NAMES.index("enter_turn"), _slot("enter_turn", goal)])
+    return np.array([OPTION_NAMES.index("clamp_drive"), 0])
+
+
 def run_learned_top(network: Any, policy: Any, *, seed: int = 0, target: int | None = None,
                     options: Literal["learned", "scripted"] = "learned",
                     fallback: bool = True, max_sim_time: float | None = None,
-                    on_frame: Any = None, frame_every: int = 4) -> Any:
+                    on_frame: Any = None, frame_every: int = 4,
+                    deterministic: bool = True) -> Any:
     """Traverse ``network`` with a trained top-level policy (an SB3 model zip trained on
     Traverse-v0) choosing the options, until the episode ends; the
-    :class:`~piratenav.hierarchy.traverse.HierarchyResult` of the run."""
+    :class:`~piratenav.hierarchy.traverse.HierarchyResult` of the run. ``deterministic``: the
+    most likely option and subgoal (argmax); else sampled, with torch's generator seeded from
+    ``seed``."""
     import time
 
+    import torch
     from stable_baselines3 import PPO
 
     from piratenav.hierarchy.traverse import HierarchyResult
@@ -361,12 +428,13 @@ def run_learned_top(network: Any, policy: Any, *, seed: int = 0, target: int | N
     env = TraverseEnv(options=options, fallback=fallback, max_sim_time=max_sim_time,
                       max_options=1000)
     model = PPO.load(str(policy), device="cpu")
+    torch.manual_seed(seed)
     obs, _ = env.reset(seed=seed, options={"network": network, "target": target,
                                            "run_seed": seed, "on_frame": on_frame,
                                            "frame_every": frame_every})
     reason = "options exhausted"
     while True:
-        action, _ = model.predict(obs, deterministic=True)
+        action, _ = model.predict(obs, deterministic=deterministic)
         obs, _, terminated, truncated, info = env.step(action)
         if terminated or truncated:
             reason = info.get("reason", reason)

@@ -1,9 +1,11 @@
 """Behaviour cloning on the operator's demonstrations before PPO (``train.demos``).
 
 On SB3's own policy: minibatches of (observation, operator action) maximise the action's
-log-likelihood under the policy's Gaussian (``policy.evaluate_actions``), and the value head
+log-likelihood under the policy's distribution (``policy.evaluate_actions``: the tasks'
+Gaussian, or one categorical per component of the top level's MultiDiscrete action, whose
+demonstrated actions are the walker's option and subgoal indices), and the value head
 regresses the demonstrations' discounted returns, for ``bc.epochs`` epochs with Adam at
-``bc.learning_rate``. The policy's log standard deviation is not trained (the likelihood would
+``bc.learning_rate``. A Gaussian's log standard deviation is not trained (the likelihood would
 shrink it and leave PPO nothing to explore with), so cloning fits the mean action.
 
 With reward normalisation (``train.normalize_reward``) the value head learns normalised returns:
@@ -52,10 +54,9 @@ ACTION_OPTIONS = ("action_space", "forced_clamp", "clamp_joint", "control_dt")
 
 
 def _same_actions(manifest: dict[str, Any], config: RunConfig) -> None:
-    from piratenav.envs.config import parse_config
-    from piratenav.tasks import task
+    from piratenav.rl.config import env_config_dict
 
-    mine = parse_config(task(config.agent).load("config"), dict(config.env)).model_dump(mode="json")
+    mine = env_config_dict(config)
     theirs = manifest.get("env_config", {})
     for key in ACTION_OPTIONS:
         if key in mine and key in theirs and mine[key] != theirs[key]:

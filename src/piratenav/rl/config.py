@@ -23,6 +23,11 @@ Table 6.1 as printed has the Backturn row's gamma / lambda / entropy columns shu
 lies outside Table 5.1's tuning range [0.7, 0.9997], entropy 0.792 outside [0.001, 0.02]); the
 values are put back in the columns whose ranges they fit: gamma 0.792, lambda 1.14, entropy
 0.008. Rotate has no row in Table 6.1 and uses the previous-work column.
+
+The top level (agent ``traverse``, §4.4) has no row either: the thesis never trained it to the
+end. Both columns give it :data:`TOP_PPO`, and :data:`AGENT_DEFAULTS` sizes its runs for an env
+whose one step is a whole option (seconds of simulation): short rollouts, one env, a few
+thousand steps, many cloning epochs over a few hundred demonstrated decisions.
 """
 
 from __future__ import annotations
@@ -36,7 +41,8 @@ from typing import Any, Literal
 from pydantic import Field, ValidationError, field_validator, model_serializer, model_validator
 
 from piratenav.errors import InputError
-from piratenav.tasks import AGENTS, agent_task, task
+from piratenav.tasks import TOP_LEVEL, agent_task, task
+from piratenav.tasks import TRAIN_AGENTS as AGENTS
 from piratenav.validation import FrozenModel, first_problem
 
 PolicyModel = Literal["old-cnn", "new-cnn", "lstm"]
@@ -49,10 +55,16 @@ else:  # the agent names of the task table, as a Literal pydantic checks
 
 _PREVIOUS = {"learning_rate": 5e-5, "gamma": 0.99, "gae_lambda": 0.95, "clip_range": 0.2,
              "ent_coef": 0.01}
-#: Table 6.1 (see the module doc for the Backturn row).
+#: The top level's five PPO fields (no Table 6.1 row): a faster rate than the sub-policies'
+#: (a few thousand steps in all) and a shorter horizon (an episode is ~10-20 options).
+TOP_PPO = {"learning_rate": 1e-4, "gamma": 0.95, "gae_lambda": 0.95, "clip_range": 0.2,
+           "ent_coef": 0.01}
+#: Table 6.1 (see the module doc for the Backturn row), and the top level's :data:`TOP_PPO`.
 TABLE_6_1: dict[str, dict[str, dict[str, float]]] = {
-    "previous": {agent: dict(_PREVIOUS) for agent in AGENTS},
+    "previous": {agent: dict(TOP_PPO if agent == TOP_LEVEL.agent else _PREVIOUS)
+                 for agent in AGENTS},
     "tuned": {
+        TOP_LEVEL.agent: dict(TOP_PPO),
         "back-turn": {"learning_rate": 1e-3, "gamma": 0.792, "gae_lambda": 1.14,
                       "clip_range": 0.24, "ent_coef": 0.008},
         "clamp-drive": dict(_PREVIOUS),
@@ -61,6 +73,15 @@ TABLE_6_1: dict[str, dict[str, dict[str, float]]] = {
         "rotate": dict(_PREVIOUS),
     },
 }
+
+#: Flat-key defaults of an agent beyond the field defaults (``--set`` keys win over them).
+AGENT_DEFAULTS: dict[str, dict[str, Any]] = {
+    TOP_LEVEL.agent: {"ppo.n_steps": 64, "ppo.batch_size": 32, "train.n_envs": 1,
+                      "train.timesteps": 2048, "train.checkpoint_every": 256,
+                      "train.success_window": 20, "bc.epochs": 200, "bc.batch_size": 64,
+                      "bc.learning_rate": 1e-3},
+}
+
 
 class PPOConfig(FrozenModel):
     """SB3 PPO / RecurrentPPO hyperparameters (ranges: Table 5.1 where it gives one)."""
@@ -485,6 +506,9 @@ def make_config(agent: str, overrides: dict[str, Any] | None = None,
             "agent": agent, "hparams": hparams, "env": {},
             "ppo": dict(TABLE_6_1[hparams][agent]),
             "policy": {"model": row.default_model}, "train": {}, "bc": {}, "tune": {}}
+        for key, value in AGENT_DEFAULTS.get(agent, {}).items():
+            head, _, rest = key.partition(".")
+            data[head][rest] = value
     else:
         data = base.model_dump(mode="json")
         if "hparams" in overrides:
@@ -527,12 +551,28 @@ def check_config(config: RunConfig) -> None:
                                            f"{config.ppo.batch_size}")
 
 
-def check_env_options(config: RunConfig) -> None:
-    """Validate ``config.env`` against the env's own config; errors name ``env.<key>``."""
+def env_config(config: RunConfig) -> Any:
+    """The agent's env config built from ``config.env``: a task's pydantic config, or a config
+    with its own ``from_options`` (the top level's); an :class:`InputError` on the option."""
     from piratenav.envs.config import parse_config
 
+    cls = task(config.agent).load("config")
+    parse = getattr(cls, "from_options", None)
+    return parse(dict(config.env)) if parse is not None else parse_config(cls, dict(config.env))
+
+
+def env_config_dict(config: RunConfig) -> dict[str, Any]:
+    """:func:`env_config` as plain JSON-ready values."""
+    import dataclasses
+
+    cfg = env_config(config)
+    return dataclasses.asdict(cfg) if dataclasses.is_dataclass(cfg) else cfg.model_dump(mode="json")
+
+
+def check_env_options(config: RunConfig) -> None:
+    """Validate ``config.env`` against the env's own config; errors name ``env.<key>``."""
     try:
-        parse_config(task(config.agent).load("config"), dict(config.env))
+        env_config(config)
     except InputError as err:
         raise InputError(f"env.{err.field}", err.message) from None
 

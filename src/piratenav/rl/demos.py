@@ -21,10 +21,17 @@ derived actions reproduce the operator.
 
 A folder holds ``episode-NNNN.npz`` (``obs_<key>`` arrays of the observation, ``actions``,
 ``rewards``; every file written atomically) and ``manifest.json`` (the agent, env config, seeds,
-steps, returns and replay outcome of each episode). Episode seeds are training-space seeds
+steps, returns and replay outcome of each episode; rewritten after every episode, so a
+recording stopped early leaves a folder that clones). Episode seeds are training-space seeds
 (:func:`piratenav.rl.envs.train_seed`: env index 63 of session 4095 of run seed ``--seed``, a
 stream only a run's 4096th session would draw), so evaluation never sees a demonstrated
 scenario.
+
+The top level (agent ``traverse``, ``piratenav/Traverse-v0``) records differently: one env step
+is one option, and the rules walker's decision at each step
+(:func:`~piratenav.hierarchy.traverse_env.rules_action`, which reads the route) is taken through
+``env.step`` itself, so the pairs are the observation the policy would see and the walker's
+(option, subgoal) indices; replay is the recording (every kept episode counts as replayed).
 """
 
 from __future__ import annotations
@@ -157,6 +164,25 @@ def record_episode(env: Any, seed: int) -> Recording:
     return rec
 
 
+def record_top_episode(env: Any, seed: int) -> Recording:
+    """Reset the top level's ``env`` (unwrapped) with ``seed`` and step it with the rules
+    walker's decisions until the episode ends."""
+    from piratenav.hierarchy.traverse_env import rules_action
+
+    rec = Recording()
+    obs, _ = env.reset(seed=seed)
+    while True:
+        action = rules_action(env)
+        rec.obs.append(obs)
+        rec.actions.append(action)
+        obs, reward, terminated, truncated, info = env.step(action)
+        rec.rewards.append(float(reward))
+        if terminated or truncated:
+            rec.success = bool(info.get("success", False))
+            rec.ended_by = str(info.get("reason", "truncated"))
+            return rec
+
+
 def replay(env: Any, seed: int, actions: np.ndarray) -> bool:
     """Whether ``actions`` through ``env.step`` from ``seed`` succeed."""
     env.reset(seed=seed)
@@ -184,8 +210,10 @@ def record_demos(agent: str, episodes: int, out: str | Path, seed: int = 0,
     import gymnasium as gym
 
     from piratenav.rl.config import make_config
+    from piratenav.tasks import TOP_LEVEL
 
     config = make_config(agent, {f"env.{k}": v for k, v in (env_overrides or {}).items()})
+    top = agent == TOP_LEVEL.agent
     out = Path(out)
     if (out / MANIFEST).exists():
         raise InputError("--out", f"{out} already holds demonstrations; choose another --out")
@@ -197,27 +225,41 @@ def record_demos(agent: str, episodes: int, out: str | Path, seed: int = 0,
         while len(rows) < episodes and k < attempts:
             s = demo_seed(seed, k)
             k += 1
-            rec = record_episode(env, s)
+            rec = record_top_episode(env, s) if top else record_episode(env, s)
             if not rec.success or not rec.actions:
+                if log is not None:
+                    log(f"attempt {k}: seed {s} not kept ({rec.ended_by or 'no steps'})")
                 continue
             actions = np.stack(rec.actions)
             name = f"episode-{len(rows):04d}.npz"
             atomic_write_bytes(out / name, _npz(rec))
-            ok = replay(env, s, actions)
+            ok = True if top else replay(env, s, actions)
             rows.append({"file": name, "seed": s, "steps": len(actions),
                          "return": round(float(sum(rec.rewards)), 3), "replay_success": ok})
+            # after every episode: a recording stopped early keeps a usable folder
+            manifest = demo_manifest(config, seed, k, rows)
+            atomic_write_text(out / MANIFEST, json.dumps(manifest, indent=1) + "\n")
             if log is not None:
                 log(f"episode {len(rows)}/{episodes}: seed {s}, {len(actions)} steps, "
                     f"replay {'succeeds' if ok else 'fails'}")
     finally:
         env.close()
-    manifest = {"agent": agent, "env_id": config.env_id, "env": dict(config.env),
-                "env_config": env.config.model_dump(mode="json"), "seed": seed,
-                "attempts": k, "episodes": rows, "operator_success_rate": round(len(rows) / max(k, 1), 4),
-                "replay_success_rate": round(float(np.mean([r["replay_success"] for r in rows])), 4)
-                if rows else 0.0}
+    manifest = demo_manifest(config, seed, k, rows)
     atomic_write_text(out / MANIFEST, json.dumps(manifest, indent=1) + "\n")
     return manifest
+
+
+def demo_manifest(config: Any, seed: int, attempts: int, rows: list[dict[str, Any]]
+                  ) -> dict[str, Any]:
+    """The ``manifest.json`` of a recording of ``config``'s agent: ``rows`` (one per kept
+    episode) out of ``attempts`` seeds tried."""
+    from piratenav.rl.config import env_config_dict
+
+    return {"agent": config.agent, "env_id": config.env_id, "env": dict(config.env),
+            "env_config": env_config_dict(config), "seed": seed, "attempts": attempts,
+            "episodes": rows, "operator_success_rate": round(len(rows) / max(attempts, 1), 4),
+            "replay_success_rate": round(float(np.mean([r["replay_success"] for r in rows])), 4)
+            if rows else 0.0}
 
 
 def load_demos(folder: str | Path, agent: str, field: str = "--demos"
