@@ -1,5 +1,6 @@
-"""Route traversal table (§4.4, §5.3.4): the rules top level over fresh 5-segment networks,
-options scripted or learned, fallback on or off.
+"""Route traversal table (§4.4, §5.3.4): the rules or the learned top level over fresh
+5-segment networks, options scripted or learned, fallback on or off; the learned top level
+acting with its most likely option and subgoal (``mean``) or sampling them (``sampled``).
 
 Networks: ``generate`` with 5 segments, half the bends tees, every tee transversal (§5.3.4),
 network seeds ``--first-seed`` + i (fresh: no training run used them); the run's seed (start
@@ -9,7 +10,13 @@ networks. Results go to ``results/traverse.json`` after every network (resumable
 already there are skipped) and ``results/traverse.md`` is rewritten from the JSON.
 
     MUJOCO_GL=egl .venv/bin/python benchmarks/traverse_table.py --networks 50
+    MUJOCO_GL=egl .venv/bin/python benchmarks/traverse_table.py --networks 50 \
+        --configs learned-top/scripted/mean,learned-top/scripted/sampled
     .venv/bin/python benchmarks/traverse_table.py --markdown-only
+
+``--configs`` runs only the named configurations (default: all); a network already in the JSON
+gets the configurations it lacks, so rows added later run on the same networks as the rest.
+The learned top level is the shipped ``traverse`` policy (``--top-policy`` another model zip).
     MUJOCO_GL=egl .venv/bin/python benchmarks/traverse_table.py --clamp-sweep
 
 ``--clamp-sweep`` measures the lower end of the robot's clamping range
@@ -37,11 +44,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from scripted_table import machine  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
-#: configuration -> (options, fallback)
-CONFIGS: dict[str, tuple[str, bool]] = {
-    "rules/scripted": ("scripted", True),
-    "rules/learned/fallback": ("learned", True),
-    "rules/learned/no-fallback": ("learned", False),
+#: configuration -> (top, options, fallback, learned top acts with its most likely action)
+CONFIGS: dict[str, tuple[str, str, bool, bool]] = {
+    "rules/scripted": ("rules", "scripted", True, True),
+    "rules/learned/fallback": ("rules", "learned", True, True),
+    "rules/learned/no-fallback": ("rules", "learned", False, True),
+    "learned-top/scripted/mean": ("learned", "scripted", True, True),
+    "learned-top/scripted/sampled": ("learned", "scripted", True, False),
+    "learned-top/learned/fallback/mean": ("learned", "learned", True, True),
 }
 SCENARIO = {"segments": 5, "p_tee": 0.5, "p_transversal": 1.0}
 
@@ -59,24 +69,41 @@ def failure_site(result: Any, network: Any) -> str | None:
     return f"{r.option} {r.reason} in a {network.elements[r.element].kind} → {result.reason}"
 
 
-def run_network(seed: int, registries: dict[str, Any]) -> dict[str, Any]:
-    """Every configuration on the network of ``seed``."""
-    from piratenav.apps.network import make_network
+def run_config(name: str, net: Any, seed: int, registries: dict[str, Any],
+               top_policy: Path | None) -> dict[str, Any]:
+    """One configuration of :data:`CONFIGS` on ``net`` (run seed ``seed``): its row."""
     from piratenav.hierarchy import run_hierarchy
+    from piratenav.hierarchy.traverse_env import require_top_policy, run_learned_top
+
+    top, options, fallback, mean = CONFIGS[name]
+    if top == "rules":
+        r = run_hierarchy(net, seed=seed, registry=registries[options], fallback=fallback)
+    else:
+        r = run_learned_top(net, top_policy or require_top_policy(), seed=seed,
+                            options=options, fallback=fallback,  # type: ignore[arg-type]
+                            deterministic=mean)
+    print(f"  network {seed} {name}: {r.reason} in {r.sim_time:.1f} s sim, "
+          f"{r.distance:.2f} m ({r.wall_time:.1f} s wall)", flush=True)
+    return {"success": r.success, "reason": r.reason, "sim_time": round(r.sim_time, 2),
+            "distance": round(r.distance, 3), "recoveries": r.recoveries,
+            "fallbacks": r.fallbacks, "substitutes": r.substitutes,
+            "learned_share": round(r.learned_share, 3), "wall_time": round(r.wall_time, 1),
+            "failed_at": failure_site(r, net), "options": r.options()}
+
+
+def run_network(seed: int, registries: dict[str, Any], configs: list[str],
+                out: dict[str, Any] | None = None, top_policy: Path | None = None
+                ) -> dict[str, Any]:
+    """The configurations ``configs`` that ``out`` (the network's entry so far) lacks, on the
+    network of ``seed``."""
+    from piratenav.apps.network import make_network
 
     net = make_network(seed, SCENARIO)
-    out: dict[str, Any] = {"seed": seed, "elements": len(net.elements),
-                           "tees": sum(e.kind == "tee" for e in net.elements)}
-    for name, (options, fallback) in CONFIGS.items():
-        r = run_hierarchy(net, seed=seed, registry=registries[options], fallback=fallback)
-        out[name] = {"success": r.success, "reason": r.reason, "sim_time": round(r.sim_time, 2),
-                     "distance": round(r.distance, 3), "recoveries": r.recoveries,
-                     "fallbacks": r.fallbacks, "substitutes": r.substitutes,
-                     "learned_share": round(r.learned_share, 3),
-                     "wall_time": round(r.wall_time, 1), "failed_at": failure_site(r, net),
-                     "options": r.options()}
-        print(f"  network {seed} {name}: {r.reason} in {r.sim_time:.1f} s sim, "
-              f"{r.distance:.2f} m ({r.wall_time:.1f} s wall)", flush=True)
+    out = out if out is not None else {"seed": seed, "elements": len(net.elements),
+                                       "tees": sum(e.kind == "tee" for e in net.elements)}
+    for name in configs:
+        if name not in out:
+            out[name] = run_config(name, net, seed, registries, top_policy)
     return out
 
 
@@ -127,37 +154,47 @@ def clamp_sweep() -> list[dict[str, Any]]:
 
 def write_markdown(data: dict[str, Any], path: Path) -> None:
     runs = data.get("networks", [])
-    both = [n for n in runs if all(c in n for c in CONFIGS)]
+    base = "rules/scripted"
     lines = [
-        "# Route traversal: the rules top level, scripted or learned options, fallback on/off",
+        "# Route traversal: the rules or the learned top level, scripted or learned options, "
+        "fallback on/off",
         "",
-        "`piratenav.hierarchy.run_hierarchy` from the start port to the far end of the planned",
-        "route's target (§5.2) on fresh 5-segment networks (§5.3.4: half the bends tees, every",
-        "tee transversal). Learned options: the shipped clamp-drive policy (no learned rotate or",
-        "turn ships yet: those run scripted, counted as substitutes). `no-fallback`: a failed",
-        "learned drive is not taken over by the scripted drive; the top level backs up and",
-        "retries it (at most twice) and otherwise ends the run. Recoveries: back-up/retry",
-        "primitives run. Sim time per metre: over the successful runs.",
+        "`piratenav.hierarchy.run_hierarchy` (rules) or `run_learned_top` (the shipped",
+        "`traverse` policy choosing option and subgoal, `piratenav/Traverse-v0`) from the start",
+        "port to the far end of the planned route's target (§5.2) on fresh 5-segment networks",
+        "(§5.3.4: half the bends tees, every tee transversal). Learned options: the shipped",
+        "clamp-drive policy (no learned rotate or turn ships yet: those run scripted, counted as",
+        "substitutes). `no-fallback`: a failed learned drive is not taken over by the scripted",
+        "drive; the rules back up and retry it (at most twice) and otherwise end the run.",
+        "Learned top: `mean` takes the most likely option and subgoal, `sampled` draws them",
+        "(seeded by the network's seed); it backs up when it picks `back_up` and is stopped",
+        "after three options in a row that failed or could not start. Recoveries:",
+        "back-up/retry primitives run. Sim time per metre: over the successful runs. The last",
+        "column: the rules with scripted options on the same networks.",
         "",
         f"Reproduce: `{data.get('command', '')}`  ",
         f"Machine: {data.get('machine', '')}; wall time of the runs "
         f"{data.get('wall_time_total', 0)} s.  ",
-        f"Networks: {len(both)} (seeds {data.get('first_seed', '')}…).",
+        f"Networks: {len(runs)} (seeds {data.get('first_seed', '')}…).",
         "",
         "| top | options | fallback | success | mean sim time (s) | sim time per m (s/m) "
-        "| recoveries | fallbacks | learned share | failures |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| recoveries | fallbacks | learned share | failures | rules/scripted, same networks |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for name, (options, fallback) in CONFIGS.items():
-        s = summarise(both, name)
+    for name, (top, options, fallback, mean) in CONFIGS.items():
+        ran = [n for n in runs if name in n]
+        if not ran:
+            continue
+        s = summarise(ran, name)
         where = ", ".join(f"{k} ×{v}" for k, v in sorted(s["failed_at"].items())) or "—"
         fb = "on/off (same)" if options == "scripted" else ("on" if fallback else "off")
+        label = "rules" if top == "rules" else f"learned ({'mean' if mean else 'sampled'})"
+        ref = summarise([n for n in ran if base in n], base)
         lines.append(
-            f"| rules | {options} | {fb} | {s['successes']}/{s['runs']} ({s['rate']:.0%}) | "
+            f"| {label} | {options} | {fb} | {s['successes']}/{s['runs']} ({s['rate']:.0%}) | "
             f"{s['mean_sim_time_success']} | {s['sim_time_per_metre']} | {s['recoveries']} | "
-            f"{s['fallbacks']} | {s['learned_share']:.0%} | {where} |")
-    lines += ["", "Not in the table: the learned top level (`--top learned`): no trained "
-              "top-level policy ships yet (`piratenav/Traverse-v0` is its environment)."]
+            f"{s['fallbacks']} | {s['learned_share']:.0%} | {where} | "
+            f"{ref['successes']}/{ref['runs']}, {ref['sim_time_per_metre']} s/m |")
     sweep = data.get("clamp_sweep")
     if sweep:
         from piratenav.robot.clamping import MIN_APEX_BEND, clamping_range
@@ -183,7 +220,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--markdown-only", action="store_true")
     ap.add_argument("--clamp-sweep", action="store_true",
                     help="only (re)measure the clamping range sweep into the JSON")
+    ap.add_argument("--configs", default=",".join(CONFIGS),
+                    help="comma-separated configurations to run (default: all)")
+    ap.add_argument("--top-policy", type=Path, help="the learned top level's model zip "
+                                                    "(default: the shipped traverse policy)")
     args = ap.parse_args(argv)
+    configs = [c.strip() for c in args.configs.split(",") if c.strip()]
+    unknown = [c for c in configs if c not in CONFIGS]
+    if unknown:
+        ap.error(f"--configs: unknown {', '.join(unknown)}; allowed: {', '.join(CONFIGS)}")
     data: dict[str, Any] = {"networks": []}
     if args.out.exists():
         data = json.loads(args.out.read_text())
@@ -196,21 +241,31 @@ def main(argv: list[str] | None = None) -> int:
     from piratenav.hierarchy import build_registry
 
     registries = {"scripted": build_registry(learned=False), "learned": build_registry()}
-    done = {n["seed"] for n in data["networks"]}
+    by_seed = {n["seed"]: n for n in data["networks"]}
+    commands = data.setdefault("commands", [data["command"]] if data.get("command") else [])
+    command = ("MUJOCO_GL=egl .venv/bin/python benchmarks/traverse_table.py "
+               f"--networks {args.networks} --first-seed {args.first_seed}"
+               + ("" if configs == list(CONFIGS) else f" --configs {','.join(configs)}"))
+    if command not in commands:
+        commands.append(command)
     for i in range(args.networks):
         seed = args.first_seed + i
-        if seed in done:
+        entry = by_seed.get(seed)
+        if entry is not None and all(c in entry for c in configs):
             continue
         t0 = time.perf_counter()
-        data["networks"].append(run_network(seed, registries))
+        entry = run_network(seed, registries, configs, entry, args.top_policy)
+        if seed not in by_seed:
+            by_seed[seed] = entry
+            data["networks"].append(entry)
         print(f"network {seed}: {time.perf_counter() - t0:.0f} s", flush=True)
         data.update({
-            "command": "MUJOCO_GL=egl .venv/bin/python benchmarks/traverse_table.py "
-                       f"--networks {args.networks} --first-seed {args.first_seed}",
+            "command": " && ".join(commands),
             "first_seed": args.first_seed, "machine": machine(), "scenario": SCENARIO,
             "wall_time_total": round(sum(r[c]["wall_time"] for r in data["networks"]
                                          for c in CONFIGS if c in r), 1),
-            "summary": {c: summarise(data["networks"], c) for c in CONFIGS},
+            "summary": {c: summarise(data["networks"], c) for c in CONFIGS
+                        if any(c in n for n in data["networks"])},
         })
         atomic_write_text(args.out, json.dumps(data, indent=1) + "\n")
         write_markdown(data, args.out.with_suffix(".md"))

@@ -303,7 +303,7 @@ class TraverseEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             turn = top.registry["turn"]
             ok = self._timed(lambda: turn.enter(top.ctx, Situation(  # type: ignore[attr-defined]
                 "turn", self._stops[i + 1], s_from, bend, subgoal_value(option, k))),
-                "enter_turn(scripted)")
+                "enter_turn(scripted)", subgoal_value(option, k))
             self._entered = i
         elif option == "back_turn":
             if not self._turning():
@@ -320,18 +320,29 @@ class TraverseEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._last_ok = 1.0 if ok else 0.0
         return True
 
-    def _timed(self, move: Any, label: str) -> bool:
-        """Run a scripted half-turn; False when it jammed (the episode goes on)."""
+    def _timed(self, move: Any, label: str, subgoal: Any = None) -> bool:
+        """Run a scripted half-turn, logged as ``label`` in the top level's option log; False
+        when it jammed (the episode goes on)."""
         from piratenav.control import RunStopped
+        from piratenav.hierarchy.traverse import OptionRun
+
+        top, ctl = self.top, self.top.ctl
+        t0, s0, element, ticks = ctl.time, ctl.tip_s, top._element_at_tip(), ctl.ticks
+
+        def log(ok: bool, reason: str) -> None:
+            top.log.append(OptionRun(label, t0, ctl.time - t0, s0, ctl.tip_s - s0, element, ok,
+                                     reason, ctl.ticks - ticks, subgoal))
 
         try:
             move()
         except RunStopped as stop:
+            log(False, stop.reason)
             if stop.reason != "jammed":
                 raise
-            self.top.ctl.wheels = np.zeros(6)
-            self.top.ctl.watch(None)
+            ctl.wheels = np.zeros(6)
+            ctl.watch(None)
             return False
+        log(True, "through")
         return True
 
     def _turning(self) -> bool:
