@@ -78,9 +78,7 @@ def test_cloning_the_walker_reproduces_its_decisions(demos: Path, tmp_path: Path
     for image, state, action in zip(ep["obs_image"], ep["obs_state"], ep["actions"]):
         predicted, _ = model.predict({"image": image, "state": state}, deterministic=True)
         assert np.array_equal(predicted, action.astype(int))
-    untrained = PPO.load(tmp_path / "run" / "checkpoints" / json.loads(
-        (tmp_path / "run" / "checkpoints" / "latest.json").read_text())["dir"] / "model.zip")
-    assert untrained.num_timesteps == 0
+    assert result.summary["bc"]["nll"] < 0.5  # the cloning's last epoch, in the summary
 
 
 def test_the_top_level_evaluates_and_refuses_export(tmp_path: Path) -> None:

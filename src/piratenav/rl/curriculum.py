@@ -96,15 +96,17 @@ def carry_weights(model: Any, venv: Any, source: str | Path, field: str = FLAG) 
             venv.obs_rms = saved["obs_rms"]
 
 
-def warm_start(model: Any, venv: Any, config: RunConfig) -> None:
+def warm_start(model: Any, venv: Any, config: RunConfig) -> dict[str, float] | None:
     """Before a new run's first update: carry ``train.init_from``'s weights, then clone
-    ``train.demos`` (:func:`piratenav.rl.bc.pretrain`)."""
+    ``train.demos`` (:func:`piratenav.rl.bc.pretrain`); the cloning's last-epoch losses, or
+    None without demonstrations."""
     if config.train.init_from:
         carry_weights(model, venv, config.train.init_from)
     if config.train.demos:
         from piratenav.rl.bc import pretrain
 
-        pretrain(model, venv, config)
+        return pretrain(model, venv, config)
+    return None
 
 
 # ---- curricula ---------------------------------------------------------------------------------

@@ -341,7 +341,7 @@ def train(config: RunConfig | None, run_dir: str | Path, resume: bool = False,
             from piratenav.rl.curriculum import warm_start
 
             try:
-                warm_start(model, venv, config)
+                state["bc"] = warm_start(model, venv, config)
             except BaseException:
                 venv.close()
                 raise
@@ -377,5 +377,7 @@ def train(config: RunConfig | None, run_dir: str | Path, resume: bool = False,
                "wall_time": round(wall, 1), "stopped_early": callback.stopped,
                "sessions": int(state["resume"]) + 1, "machine": state.get("machine", machine()),
                "training": summarise(rows)}
+    if state.get("bc") is not None:  # cloned demonstrations: the last epoch's losses
+        summary["bc"] = {k: round(float(v), 4) for k, v in state["bc"].items()}
     atomic_write_text(run_dir / "summary.json", json.dumps(summary, indent=1) + "\n")
     return TrainResult(run_dir, int(model.num_timesteps), wall, len(rows), callback.stopped, summary)
