@@ -20,9 +20,12 @@ An option whose initiation condition does not hold does not run (a small penalty
 observation is what a robot that carries a map of the network knows (§4.4): the 64×64 depth
 image, its joint angles and roll, and the route ahead in its own frame — the next
 :attr:`TraverseConfig.waypoints` waypoints (the bends' crossing points, then the target's far
-end: position and distance along the route), the outgoing direction of the next bend, the
-kind of the next element, whether a bend is entered but not cleared, and how the last option
-ended.
+end: position and distance along the route), the outgoing direction of the next bend (in its
+own frame, and the bend's incoming, outgoing and, at a tee, branch directions in the map's
+frame: what the subgoals are defined in, §4.3.3), the kind of the next element, whether a bend is entered but not cleared, which option ran last and
+how it ended, and the distance to the next stop point (fine-scaled within
+:data:`STOP_RANGE`). Every state entry has its own bound (:func:`state_bounds`), so the
+policy's input scaling keeps centimetres visible.
 
 Reward (§4.4): ``reward_waypoint`` for each bend the front tip passes (a waypoint reached), ``reward_target`` at the
 target, ``time_penalty`` per simulated second, ``idle_penalty`` for an option that could not
@@ -60,8 +63,23 @@ N_SUBGOALS = 8
 #: How far ``back_up`` reverses (m).
 BACK_UP = 0.08
 _KINDS = ("straight", "corner", "tee", "target")
-#: Bound of every state entry (metres ahead on a route, radians, flags; clipped to it).
-STATE_BOUND = 100.0
+#: Bound of the route entries of the state (m; clipped to it): the waypoints' positions and
+#: distances along the route.
+STATE_BOUND = 10.0
+#: The distance to the next stop point is clipped to ±this (m): fine resolution near the
+#: point where the top level decides what follows a drive.
+STOP_RANGE = 0.5
+
+
+def state_bounds(waypoints: int) -> np.ndarray:
+    """The bound of each state entry (the observation space is ±it; the policies scale their
+    input by it): joint angles π, the roll's sine and cosine 1, progress along the route 2,
+    :data:`STATE_BOUND` for each waypoint's position and distance, 1 for the next bend's
+    outgoing direction (robot frame) and its map directions, the kind one-hot, the turning and last-ok flags and the last option
+    one-hot, :data:`STOP_RANGE` for the distance to the next stop point."""
+    return np.concatenate([
+        np.full(6, math.pi), np.ones(2), [2.0], np.full(4 * waypoints, STATE_BOUND),
+        np.ones(3 + 9 + len(_KINDS) + 2 + len(OPTION_NAMES)), [STOP_RANGE]]).astype(np.float32)
 
 
 def require_top_policy() -> Any:
@@ -145,10 +163,10 @@ class TraverseEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
         self.registry = build_registry(learned=self.config.options == "learned")
         self.action_space = spaces.MultiDiscrete([len(OPTION_NAMES), N_SUBGOALS])
-        n_state = 6 + 2 + 1 + 4 * self.config.waypoints + 3 + len(_KINDS) + 2
+        self._bound = state_bounds(self.config.waypoints)
         self.observation_space = spaces.Dict({
             "image": spaces.Box(0, 255, (64, 64, 3), dtype=np.uint8),
-            "state": spaces.Box(-STATE_BOUND, STATE_BOUND, (n_state,), dtype=np.float32)})
+            "state": spaces.Box(-self._bound, self._bound, dtype=np.float32)})
         self.top: Any = None
         self._last_ok = 1.0
         #: The option the last step picked (None at the start of an episode).
@@ -370,13 +388,25 @@ class TraverseEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             ahead += [*(frame @ (np.asarray(p) - pos)), s - ctl.tip_s]
         bend = self._bends[i] if i < len(self._bends) else None
         out_dir = frame @ bend.t_out if bend is not None else np.zeros(3)
+        # the map's directions of the next bend: in, out, and a tee's branch port
+        mapped = np.zeros(9)
+        if bend is not None:
+            mapped[:6] = [*bend.t_in, *bend.t_out]
+            element = world.network.elements[bend.element]
+            if bend.kind == "tee":
+                mapped[6:] = element.ports[2].dir
         kind = np.zeros(len(_KINDS))
         kind[_KINDS.index(bend.kind) if bend is not None else _KINDS.index("target")] = 1.0
         roll = reading.front.roll
+        last = np.zeros(len(OPTION_NAMES))
+        if self.last_option is not None:
+            last[OPTION_NAMES.index(self.last_option)] = 1.0
         state = np.concatenate([reading.joint_angles, [math.sin(roll), math.cos(roll)],
-                                [ctl.tip_s / max(line.length, 1e-6)], ahead, out_dir, kind,
-                                [float(self._turning()), self._last_ok]])
-        state = np.clip(state, -STATE_BOUND, STATE_BOUND).astype(np.float32)
+                                [ctl.tip_s / max(line.length, 1e-6)], ahead, out_dir, mapped,
+                                kind,
+                                [float(self._turning()), self._last_ok], last,
+                                [self._stops[i] - ctl.tip_s]])
+        state = np.clip(state, -self._bound, self._bound).astype(np.float32)
         image = reading.image if reading.image is not None else np.zeros((64, 64, 3), np.uint8)
         return {"image": np.ascontiguousarray(image, dtype=np.uint8), "state": state}
 

@@ -1,10 +1,13 @@
-"""Pretrained sub-policies shipped with the package, one folder per agent::
+"""Pretrained policies shipped with the package, one folder per agent::
 
     policies/clamp_drive/model.zip   SB3 PPO model (piratenav.rl)
     policies/clamp_drive/card.json   config, timesteps, wall time, machine, seed, eval result
     policies/clamp_drive/card.md     the same for people
 
-``piratenav eval AGENT`` uses them by default.
+The sub-policies' folders are named after their tasks; ``policies/traverse/`` holds the
+learned top level (§4.4), which ``piratenav traverse --top learned`` drives with.
+``piratenav eval AGENT`` uses them by default, and the top level's options pick up a
+sub-policy as soon as its folder holds a ``model.zip``.
 """
 
 from __future__ import annotations
