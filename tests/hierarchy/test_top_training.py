@@ -129,3 +129,18 @@ def test_sampling_is_for_the_learned_top_level_only(tmp_path: Path,
     assert capsys.readouterr().err.strip() == (
         "piratenav: error: --sample: samples the learned top level's actions; give --top "
         "learned")
+
+
+def test_ppo_trains_the_top_level_from_the_command_line(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    sets = [f"env.{k}={v}" for k, v in SMALL.items()] + [
+        "env.max_options=4", "ppo.n_steps=8", "ppo.batch_size=8", "ppo.n_epochs=1"]
+    args = ["train", "traverse", "--timesteps", "8", "--out", str(tmp_path / "run"),
+            "--no-progress"]
+    for item in sets:
+        args += ["--set", item]
+    assert main(args) == 0
+    out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert out["agent"] == "traverse" and out["timesteps"] == 8
+    assert (tmp_path / "run" / "model.zip").is_file()
+    assert out["training"]["episodes"] >= 2  # at most four options an episode

@@ -7,8 +7,10 @@ sub-policies.
 * :mod:`piratenav.hierarchy.traverse` — the top-level controller that walks a planned route
   (recovering by back-up/retry) and :func:`run_hierarchy`, the entry point of ``piratenav
   demo`` and ``piratenav traverse``;
-* :mod:`piratenav.hierarchy.traverse_env` — ``piratenav/Traverse-v0``, the environment a
-  learned top level trains in (imported on ``gym.make``, not here).
+* :mod:`piratenav.hierarchy.traverse_env` — ``piratenav/Traverse-v0``, the environment the
+  learned top level (agent ``traverse``) trains in, the rules walker's decisions as its
+  actions (``rules_action``: the demonstrations) and ``run_learned_top``, which drives a
+  network with the shipped policy (imported on ``gym.make``, not here).
 """
 
 from piratenav.hierarchy.options import (
