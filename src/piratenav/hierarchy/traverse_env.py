@@ -23,8 +23,11 @@ image, its joint angles and roll, and the route ahead in its own frame — the n
 end: position and distance along the route), the outgoing direction of the next bend (in its
 own frame, and the bend's incoming, outgoing and, at a tee, branch directions in the map's
 frame: what the subgoals are defined in, §4.3.3), the kind of the next element, whether a bend is entered but not cleared, which option ran last and
-how it ended, and the distance to the next stop point (fine-scaled within
-:data:`STOP_RANGE`). Every state entry has its own bound (:func:`state_bounds`), so the
+how it ended, the distance to the next stop point (fine-scaled within
+:data:`STOP_RANGE`), and what the map says of the next bend in the action's terms
+(:func:`bend_hints`: the roll of its bending plane, the slot of the subgoal naming the route's
+outlet) — the policy still decides when to drive, roll, enter, finish a turn or back up, which
+of the eight rolls to take and whether the roll it has is good enough. Every state entry has its own bound (:func:`state_bounds`), so the
 policy's input scaling keeps centimetres visible.
 
 Reward (§4.4): ``reward_waypoint`` for each bend the front tip passes (a waypoint reached), ``reward_target`` at the
@@ -71,15 +74,35 @@ STATE_BOUND = 10.0
 STOP_RANGE = 0.5
 
 
+def bend_hints(t_in: np.ndarray, t_out: np.ndarray, branch: np.ndarray,
+               subgoal: float | int | str | None) -> np.ndarray:
+    """What the map says of the next bend in the top level's own terms: the sine and cosine of
+    the roll its bending plane asks for (:func:`~piratenav.pipes.route.bend_roll` from the
+    bend's map directions: incoming, outgoing, a tee's branch; either way up) and the one-hot
+    action slot of the subgoal naming the route's outlet (none: zeros)."""
+    from piratenav.pipes.route import roll_angle
+
+    t_in, t_out = np.asarray(t_in, float), np.asarray(t_out, float)
+    plane = np.cross(t_in, np.asarray(branch, float)) if abs(float(t_in @ t_out)) > 0.5 \
+        else t_out
+    roll = roll_angle(t_in, plane)
+    slot = np.zeros(N_SUBGOALS)
+    if subgoal is not None:
+        slot[_slot("enter_turn", subgoal)] = 1.0
+    return np.concatenate([[math.sin(roll), math.cos(roll)], slot])
+
+
 def state_bounds(waypoints: int) -> np.ndarray:
     """The bound of each state entry (the observation space is ±it; the policies scale their
     input by it): joint angles π, the roll's sine and cosine 1, progress along the route 2,
     :data:`STATE_BOUND` for each waypoint's position and distance, 1 for the next bend's
     outgoing direction (robot frame) and its map directions, the kind one-hot, the turning and last-ok flags and the last option
-    one-hot, :data:`STOP_RANGE` for the distance to the next stop point."""
+    one-hot, :data:`STOP_RANGE` for the distance to the next stop point, 1 for the
+    :func:`bend_hints`."""
     return np.concatenate([
         np.full(6, math.pi), np.ones(2), [2.0], np.full(4 * waypoints, STATE_BOUND),
-        np.ones(3 + 9 + len(_KINDS) + 2 + len(OPTION_NAMES)), [STOP_RANGE]]).astype(np.float32)
+        np.ones(3 + 9 + len(_KINDS) + 2 + len(OPTION_NAMES)), [STOP_RANGE],
+        np.ones(2 + N_SUBGOALS)]).astype(np.float32)
 
 
 def require_top_policy() -> Any:
@@ -390,11 +413,16 @@ class TraverseEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         out_dir = frame @ bend.t_out if bend is not None else np.zeros(3)
         # the map's directions of the next bend: in, out, and a tee's branch port
         mapped = np.zeros(9)
+        hints = np.zeros(2 + N_SUBGOALS)
         if bend is not None:
+            from piratenav.hierarchy.traverse import subgoal_of
+
             mapped[:6] = [*bend.t_in, *bend.t_out]
             element = world.network.elements[bend.element]
             if bend.kind == "tee":
                 mapped[6:] = element.ports[2].dir
+            hints = bend_hints(bend.t_in, bend.t_out, mapped[6:],
+                               subgoal_of(world.network, bend))
         kind = np.zeros(len(_KINDS))
         kind[_KINDS.index(bend.kind) if bend is not None else _KINDS.index("target")] = 1.0
         roll = reading.front.roll
@@ -405,7 +433,7 @@ class TraverseEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
                                 [ctl.tip_s / max(line.length, 1e-6)], ahead, out_dir, mapped,
                                 kind,
                                 [float(self._turning()), self._last_ok], last,
-                                [self._stops[i] - ctl.tip_s]])
+                                [self._stops[i] - ctl.tip_s], hints])
         state = np.clip(state, -self._bound, self._bound).astype(np.float32)
         image = reading.image if reading.image is not None else np.zeros((64, 64, 3), np.uint8)
         return {"image": np.ascontiguousarray(image, dtype=np.uint8), "state": state}
