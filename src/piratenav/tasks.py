@@ -86,7 +86,7 @@ TOP_LEVEL = TaskSpec(
     env="piratenav.hierarchy.traverse_env:TraverseEnv",
     config="piratenav.hierarchy.traverse_env:TraverseConfig",
     task="piratenav.hierarchy.traverse:TopLevel",
-    baseline="piratenav.hierarchy.traverse_env:rules_action", default_model="old-cnn",
+    baseline="piratenav.hierarchy.traverse_env:rules_action", default_model="state-mlp",
     summary="pick the option and its subgoal along a planned route (§4.4, §5.3.4)")
 
 #: Every agent that trains: the four tasks, then the top level.

@@ -22,7 +22,7 @@ SMALL = dict(segments=2, first_length=4, min_length=2, max_length=2, options="sc
 def test_the_top_level_has_its_own_defaults_and_keeps_the_tasks_defaults() -> None:
     assert AGENTS[-1] == "traverse"
     c = make_config("traverse")
-    assert c.env_id == "piratenav/Traverse-v0" and c.policy.model == "old-cnn"
+    assert c.env_id == "piratenav/Traverse-v0" and c.policy.model == "state-mlp"
     assert (c.ppo.n_steps, c.ppo.batch_size, c.train.n_envs) == (64, 32, 1)
     assert c.bc.epochs == 200 and c.ppo.gamma == 0.95
     assert make_config("traverse", {"hparams": "previous"}).ppo.learning_rate == 1e-4
@@ -78,6 +78,9 @@ def test_cloning_the_walker_reproduces_its_decisions(demos: Path, tmp_path: Path
     for image, state, action in zip(ep["obs_image"], ep["obs_state"], ep["actions"]):
         predicted, _ = model.predict({"image": image, "state": state}, deterministic=True)
         assert np.array_equal(predicted, action.astype(int))
+        blind, _ = model.predict({"image": np.zeros_like(image), "state": state},
+                                 deterministic=True)
+        assert np.array_equal(blind, predicted)  # the state MLP does not read the image
     assert result.summary["bc"]["nll"] < 0.5  # the cloning's last epoch, in the summary
 
 

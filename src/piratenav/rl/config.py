@@ -45,7 +45,7 @@ from piratenav.tasks import TOP_LEVEL, agent_task, task
 from piratenav.tasks import TRAIN_AGENTS as AGENTS
 from piratenav.validation import FrozenModel, first_problem
 
-PolicyModel = Literal["old-cnn", "new-cnn", "lstm"]
+PolicyModel = Literal["old-cnn", "new-cnn", "lstm", "state-mlp"]
 HParams = Literal["previous", "tuned"]
 
 if typing.TYPE_CHECKING:
@@ -104,7 +104,8 @@ class PPOConfig(FrozenModel):
 
 
 class PolicyConfig(FrozenModel):
-    """The policy model (§4.3.5, fig. 4.3); see :mod:`piratenav.rl.policies`."""
+    """The policy model (§4.3.5, fig. 4.3; ``state-mlp``: the top level's); see
+    :mod:`piratenav.rl.policies`."""
 
     model: PolicyModel = "old-cnn"
     #: Pass the goal into the last hidden layer (fig. 4.3b) instead of with the other inputs.

@@ -13,6 +13,8 @@ to ship with a model).
   layer (128 ReLU units, ``net_arch``) directly.
 * **LSTM**: the new CNN's extractor (goal joined at its output), then sb3-contrib
   RecurrentPPO's LSTM (``lstm_hidden_size``) and one 128-unit ReLU layer.
+* **state MLP** (the top level's, not the thesis's): the scaled ``state`` alone, then two
+  64-unit tanh hidden layers for the actor and the critic each.
 
 The thesis gives no strides; both convolutions use stride 2 (and no padding), which keeps the
 flattened map at 1 690 (old) and 6 860 (new) features — the new map is ~4× the old, the
@@ -108,8 +110,27 @@ class NewCNN(_PirateExtractor):
                          goal_at_last_layer=goal_at_last_layer)
 
 
+class StateMLP(BaseFeaturesExtractor):
+    """The ``state`` entry alone, divided by its observation-space bound (the image is not
+    read): the top level's model, whose decisions turn on route geometry and flags that the
+    state carries, and whose few hundred demonstrated decisions a CNN over the image would
+    memorise rather than generalise."""
+
+    def __init__(self, observation_space: gym.spaces.Dict) -> None:
+        state = observation_space["state"]
+        super().__init__(observation_space, features_dim=int(state.shape[0]))
+        self.register_buffer("state_scale", _bound(state))
+
+    def forward(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
+        return obs["state"] / self.state_scale
+
+
 def policy_spec(config: PolicyConfig, log_std_init: float = 0.0) -> tuple[str, dict[str, Any]]:
     """SB3 policy name and ``policy_kwargs`` for a :class:`PolicyConfig`."""
+    if config.model == "state-mlp":
+        return "MultiInputPolicy", {
+            "features_extractor_class": StateMLP, "net_arch": {"pi": [64, 64], "vf": [64, 64]},
+            "activation_fn": nn.Tanh, "log_std_init": log_std_init}
     if config.model == "old-cnn":
         goal_last = bool(config.goal_at_last_layer) if config.goal_at_last_layer is not None else False
         return "MultiInputPolicy", {
