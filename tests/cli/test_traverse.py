@@ -51,9 +51,16 @@ def test_the_learned_clamp_drive_drives_a_straight_without_fallback(
     assert out["options"]["clamp_drive(learned)"]["count"] == 1
 
 
-def test_a_learned_top_level_that_does_not_ship_is_one_line(corner_file: Path) -> None:
-    line = assert_one_line_error(run("traverse", str(corner_file), "--top", "learned"), "--top")
-    assert "no trained top-level policy" in line
+def test_a_learned_top_level_that_does_not_ship_is_one_line(
+        corner_file: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    from piratenav import policies
+
+    monkeypatch.setattr(policies, "ROOT", tmp_path)  # no policy ships there
+    assert main(["traverse", str(corner_file), "--top", "learned"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("piratenav: error: --top: learned: no trained "
+                                               "top-level policy ships")
 
 
 def test_a_pipe_outside_the_clamping_range_is_refused_before_the_run(tmp_path: Path) -> None:

@@ -147,3 +147,17 @@ def test_ppo_trains_the_top_level_from_the_command_line(
     assert out["agent"] == "traverse" and out["timesteps"] == 8
     assert (tmp_path / "run" / "model.zip").is_file()
     assert out["training"]["episodes"] >= 2  # at most four options an episode
+
+
+def test_the_shipped_top_level_has_a_card() -> None:
+    from piratenav.policies import card, shipped_policy
+
+    assert shipped_policy("traverse").stat().st_size < 2**20
+    c = card("traverse")
+    for key in ("config", "timesteps", "wall_time", "machine", "seed", "demos", "eval",
+                "command"):
+        assert key in c
+    assert c["config"]["agent"] == "traverse" and c["demos"]["episodes"] >= 50
+    mean = c["eval"]["learned-top/scripted/mean"]
+    assert mean["runs"] >= 50 and mean["rules_same_networks"]["runs"] == mean["runs"]
+    assert "learned-top/scripted/sampled" in c["eval"]
