@@ -20,9 +20,15 @@ An option whose initiation condition does not hold does not run (a small penalty
 observation is what a robot that carries a map of the network knows (§4.4): the 64×64 depth
 image, its joint angles and roll, and the route ahead in its own frame — the next
 :attr:`TraverseConfig.waypoints` waypoints (the bends' crossing points, then the target's far
-end: position and distance along the route), the outgoing direction of the next bend, the
-kind of the next element, whether a bend is entered but not cleared, and how the last option
-ended.
+end: position and distance along the route), the outgoing direction of the next bend (in its
+own frame, and the bend's incoming, outgoing and, at a tee, branch directions in the map's
+frame: what the subgoals are defined in, §4.3.3), the kind of the next element, whether a bend is entered but not cleared, which option ran last and
+how it ended, the distance to the next stop point (fine-scaled within
+:data:`STOP_RANGE`), and what the map says of the next bend in the action's terms
+(:func:`bend_hints`: the roll of its bending plane, the slot of the subgoal naming the route's
+outlet) — the policy still decides when to drive, roll, enter, finish a turn or back up, which
+of the eight rolls to take and whether the roll it has is good enough. Every state entry has its own bound (:func:`state_bounds`), so the
+policy's input scaling keeps centimetres visible.
 
 Reward (§4.4): ``reward_waypoint`` for each bend the front tip passes (a waypoint reached), ``reward_target`` at the
 target, ``time_penalty`` per simulated second, ``idle_penalty`` for an option that could not
@@ -30,6 +36,11 @@ start; ``penalty`` and the episode's end for leaving the route (a turn subgoal t
 another outlet, a wrong branch, a fall) or getting stuck (``max_failures`` options in a row
 that failed or could not start). Scenario (§5.3.4): ``segments`` = 5, half the bends tees, every tee transversal,
 a fresh network from every reset's seed.
+
+:func:`rules_action` is the rules walker's decision in the env's current state (it reads the
+route, which the policy does not see): the demonstrations of ``piratenav demos traverse`` and
+the top level's scripted baseline. The trained policy ships as agent ``traverse``
+(``piratenav train traverse``); :func:`run_learned_top` drives a network with it.
 """
 
 from __future__ import annotations
@@ -45,7 +56,7 @@ from gymnasium import spaces
 from piratenav import TOP_LEVEL_ENV
 from piratenav.errors import InputError
 
-#: The Gymnasium id and the agent name a trained top-level policy would ship under.
+#: The Gymnasium id and the agent name the trained top-level policy ships under.
 ENV_ID = TOP_LEVEL_ENV[0]
 TOP_AGENT = "traverse"
 #: The options the action picks, in action order.
@@ -55,13 +66,48 @@ N_SUBGOALS = 8
 #: How far ``back_up`` reverses (m).
 BACK_UP = 0.08
 _KINDS = ("straight", "corner", "tee", "target")
-#: Bound of every state entry (metres ahead on a route, radians, flags; clipped to it).
-STATE_BOUND = 100.0
+#: Bound of the route entries of the state (m; clipped to it): the waypoints' positions and
+#: distances along the route.
+STATE_BOUND = 10.0
+#: The distance to the next stop point is clipped to ±this (m): fine resolution near the
+#: point where the top level decides what follows a drive.
+STOP_RANGE = 0.5
+
+
+def bend_hints(t_in: np.ndarray, t_out: np.ndarray, branch: np.ndarray,
+               subgoal: float | int | str | None) -> np.ndarray:
+    """What the map says of the next bend in the top level's own terms: the sine and cosine of
+    the roll its bending plane asks for (:func:`~piratenav.pipes.route.bend_roll` from the
+    bend's map directions: incoming, outgoing, a tee's branch; either way up) and the one-hot
+    action slot of the subgoal naming the route's outlet (none: zeros)."""
+    from piratenav.pipes.route import roll_angle
+
+    t_in, t_out = np.asarray(t_in, float), np.asarray(t_out, float)
+    plane = np.cross(t_in, np.asarray(branch, float)) if abs(float(t_in @ t_out)) > 0.5 \
+        else t_out
+    roll = roll_angle(t_in, plane)
+    slot = np.zeros(N_SUBGOALS)
+    if subgoal is not None:
+        slot[_slot("enter_turn", subgoal)] = 1.0
+    return np.concatenate([[math.sin(roll), math.cos(roll)], slot])
+
+
+def state_bounds(waypoints: int) -> np.ndarray:
+    """The bound of each state entry (the observation space is ±it; the policies scale their
+    input by it): joint angles π, the roll's sine and cosine 1, progress along the route 2,
+    :data:`STATE_BOUND` for each waypoint's position and distance, 1 for the next bend's
+    outgoing direction (robot frame) and its map directions, the kind one-hot, the turning and last-ok flags and the last option
+    one-hot, :data:`STOP_RANGE` for the distance to the next stop point, 1 for the
+    :func:`bend_hints`."""
+    return np.concatenate([
+        np.full(6, math.pi), np.ones(2), [2.0], np.full(4 * waypoints, STATE_BOUND),
+        np.ones(3 + 9 + len(_KINDS) + 2 + len(OPTION_NAMES)), [STOP_RANGE],
+        np.ones(2 + N_SUBGOALS)]).astype(np.float32)
 
 
 def require_top_policy() -> Any:
     """The shipped top-level policy's path; an :class:`InputError` on ``--top`` when none
-    ships (the top level of Traverse-v0 is not trained yet)."""
+    ships."""
     from piratenav import policies
 
     path = policies.policy_dir(TOP_AGENT) / "model.zip"
@@ -107,6 +153,17 @@ class TraverseConfig:
     max_options: int = 60
     max_sim_time: float | None = None
 
+    @classmethod
+    def from_options(cls, options: dict[str, Any]) -> TraverseConfig:
+        """The config from ``gym.make`` keyword arguments; an :class:`InputError` naming an
+        unknown option or a bad value."""
+        names = sorted(f.name for f in fields(cls))
+        for key in options:
+            if key not in names:
+                raise InputError(key, f"unknown option for {cls.__name__}; allowed: "
+                                      f"{', '.join(names)}")
+        return cls(**options)
+
     def __post_init__(self) -> None:
         if self.options not in ("learned", "scripted"):
             raise InputError("options", f"must be learned or scripted, got {self.options!r}")
@@ -123,17 +180,25 @@ class TraverseEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     metadata = {"render_modes": []}
 
     def __init__(self, config: TraverseConfig | None = None, **overrides: Any) -> None:
+        TraverseConfig.from_options(overrides)  # an unknown option: one line naming it
         self.config = replace(config or TraverseConfig(), **overrides)
         from piratenav.hierarchy.options import build_registry
 
         self.registry = build_registry(learned=self.config.options == "learned")
         self.action_space = spaces.MultiDiscrete([len(OPTION_NAMES), N_SUBGOALS])
-        n_state = 6 + 2 + 1 + 4 * self.config.waypoints + 3 + len(_KINDS) + 2
+        self._bound = state_bounds(self.config.waypoints)
         self.observation_space = spaces.Dict({
             "image": spaces.Box(0, 255, (64, 64, 3), dtype=np.uint8),
-            "state": spaces.Box(-STATE_BOUND, STATE_BOUND, (n_state,), dtype=np.float32)})
+            "state": spaces.Box(-self._bound, self._bound, dtype=np.float32)})
         self.top: Any = None
         self._last_ok = 1.0
+        #: The option the last step picked (None at the start of an episode).
+        self.last_option: str | None = None
+
+    @property
+    def network(self) -> Any:
+        """The current episode's pipe network."""
+        return self.start["network"]
 
     # ---- episode -------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -177,6 +242,7 @@ class TraverseEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._failures = 0
         self._options = 0
         self._last_ok = 1.0
+        self.last_option = None
         try:
             ctl.begin()
         except RunStopped as stop:  # pragma: no cover - a fresh network settles
@@ -195,6 +261,7 @@ class TraverseEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         info: dict[str, Any] = {"option": option, "subgoal": subgoal_value(option, k)}
         reward, terminated = 0.0, False
         self._options += 1
+        self.last_option = option
         try:
             ran = self._run(option, k, info)
         except RunStopped as stop:
@@ -222,6 +289,9 @@ class TraverseEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
                 info["reason"] = "stuck"
                 terminated = True
         info["success"] = info.get("reason") == "reached target"
+        info["distance"] = float(ctl.monitor.distance)
+        if terminated and not info["success"]:
+            info["failure"] = info.get("reason", "")
         truncated = not terminated and self._options >= c.max_options
         return self._obs(), float(reward), terminated, truncated, info
 
@@ -274,7 +344,7 @@ class TraverseEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             turn = top.registry["turn"]
             ok = self._timed(lambda: turn.enter(top.ctx, Situation(  # type: ignore[attr-defined]
                 "turn", self._stops[i + 1], s_from, bend, subgoal_value(option, k))),
-                "enter_turn(scripted)")
+                "enter_turn(scripted)", subgoal_value(option, k))
             self._entered = i
         elif option == "back_turn":
             if not self._turning():
@@ -291,18 +361,30 @@ class TraverseEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._last_ok = 1.0 if ok else 0.0
         return True
 
-    def _timed(self, move: Any, label: str) -> bool:
-        """Run a half-turn; False when it failed or jammed (the episode goes on)."""
+    def _timed(self, move: Any, label: str, subgoal: Any = None) -> bool:
+        """Run a half-turn (scripted or learned), logged as ``label`` in the top level's option
+        log; False when it failed or jammed (the episode goes on)."""
         from piratenav.control import RunStopped
+        from piratenav.hierarchy.traverse import OptionRun
+
+        top, ctl = self.top, self.top.ctl
+        t0, s0, element, ticks = ctl.time, ctl.tip_s, top._element_at_tip(), ctl.ticks
+
+        def log(ok: bool, reason: str) -> None:
+            top.log.append(OptionRun(label, t0, ctl.time - t0, s0, ctl.tip_s - s0, element, ok,
+                                     reason, ctl.ticks - ticks, subgoal))
 
         try:
-            return bool(move().ok)
+            outcome = move()
         except RunStopped as stop:
+            log(False, stop.reason)
             if stop.reason != "jammed":
                 raise
-            self.top.ctl.wheels = np.zeros(6)
-            self.top.ctl.watch(None)
+            ctl.wheels = np.zeros(6)
+            ctl.watch(None)
             return False
+        log(bool(outcome.ok), outcome.reason)
+        return bool(outcome.ok)
 
     def _turning(self) -> bool:
         """A bend is entered, the rear tip is not yet clear of it, and the front has room
@@ -329,13 +411,30 @@ class TraverseEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             ahead += [*(frame @ (np.asarray(p) - pos)), s - ctl.tip_s]
         bend = self._bends[i] if i < len(self._bends) else None
         out_dir = frame @ bend.t_out if bend is not None else np.zeros(3)
+        # the map's directions of the next bend: in, out, and a tee's branch port
+        mapped = np.zeros(9)
+        hints = np.zeros(2 + N_SUBGOALS)
+        if bend is not None:
+            from piratenav.hierarchy.traverse import subgoal_of
+
+            mapped[:6] = [*bend.t_in, *bend.t_out]
+            element = world.network.elements[bend.element]
+            if bend.kind == "tee":
+                mapped[6:] = element.ports[2].dir
+            hints = bend_hints(bend.t_in, bend.t_out, mapped[6:],
+                               subgoal_of(world.network, bend))
         kind = np.zeros(len(_KINDS))
         kind[_KINDS.index(bend.kind) if bend is not None else _KINDS.index("target")] = 1.0
         roll = reading.front.roll
+        last = np.zeros(len(OPTION_NAMES))
+        if self.last_option is not None:
+            last[OPTION_NAMES.index(self.last_option)] = 1.0
         state = np.concatenate([reading.joint_angles, [math.sin(roll), math.cos(roll)],
-                                [ctl.tip_s / max(line.length, 1e-6)], ahead, out_dir, kind,
-                                [float(self._turning()), self._last_ok]])
-        state = np.clip(state, -STATE_BOUND, STATE_BOUND).astype(np.float32)
+                                [ctl.tip_s / max(line.length, 1e-6)], ahead, out_dir, mapped,
+                                kind,
+                                [float(self._turning()), self._last_ok], last,
+                                [self._stops[i] - ctl.tip_s], hints])
+        state = np.clip(state, -self._bound, self._bound).astype(np.float32)
         image = reading.image if reading.image is not None else np.zeros((64, 64, 3), np.uint8)
         return {"image": np.ascontiguousarray(image, dtype=np.uint8), "state": state}
 
@@ -343,15 +442,53 @@ class TraverseEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.top = None
 
 
+def _slot(option: str, value: float | int | str | None) -> int:
+    """The action slot whose :func:`subgoal_value` is ``value`` (the nearest roll)."""
+    if option == "rotate":
+        return int(round((float(value) + math.pi) / (math.pi / 4))) % 8  # type: ignore[arg-type]
+    if option == "enter_turn":
+        return value if isinstance(value, int) else (6 if value == "left" else 7)
+    return 0
+
+
+def rules_action(env: TraverseEnv) -> np.ndarray:
+    """The rules walker's decision (:class:`~piratenav.hierarchy.traverse.TopLevel`) as an
+    action of ``env`` in its current state: back up after an option that failed; finish a
+    turn entered; at the stop point before a bend roll to the roll it asks for (once: the
+    slot nearest that roll), then enter it with the subgoal that selects the route's outlet
+    (:func:`~piratenav.hierarchy.traverse.subgoal_of`); else drive on. It reads the route —
+    what the policy learns to do from its observation alone."""
+    from piratenav.hierarchy.traverse import subgoal_of
+
+    ctl = env.top.ctl
+    if env._last_ok == 0.0 and env.last_option != "back_up":
+        return np.array([OPTION_NAMES.index("back_up"), 0])
+    if env._turning():
+        return np.array([OPTION_NAMES.index("back_turn"), 0])
+    i = env._next_bend()
+    if i < len(env._bends) and ctl.tip_s >= env._stops[i] - 0.02:
+        bend = env._bends[i]
+        roll = ctl.required_roll(bend)
+        if not ctl.roll_ok(roll) and env.last_option != "rotate":
+            return np.array([OPTION_NAMES.index("rotate"), _slot("rotate", roll)])
+        goal = subgoal_of(ctl.world.network, bend)
+        return np.array([OPTION_NAMES.index("enter_turn"), _slot("enter_turn", goal)])
+    return np.array([OPTION_NAMES.index("clamp_drive"), 0])
+
+
 def run_learned_top(network: Any, policy: Any, *, seed: int = 0, target: int | None = None,
                     options: Literal["learned", "scripted"] = "learned",
                     fallback: bool = True, max_sim_time: float | None = None,
-                    on_frame: Any = None, frame_every: int = 4) -> Any:
+                    on_frame: Any = None, frame_every: int = 4,
+                    deterministic: bool = True) -> Any:
     """Traverse ``network`` with a trained top-level policy (an SB3 model zip trained on
     Traverse-v0) choosing the options, until the episode ends; the
-    :class:`~piratenav.hierarchy.traverse.HierarchyResult` of the run."""
+    :class:`~piratenav.hierarchy.traverse.HierarchyResult` of the run. ``deterministic``: the
+    most likely option and subgoal (argmax); else sampled, with torch's generator seeded from
+    ``seed``."""
     import time
 
+    import torch
     from stable_baselines3 import PPO
 
     from piratenav.hierarchy.traverse import HierarchyResult
@@ -360,12 +497,13 @@ def run_learned_top(network: Any, policy: Any, *, seed: int = 0, target: int | N
     env = TraverseEnv(options=options, fallback=fallback, max_sim_time=max_sim_time,
                       max_options=1000)
     model = PPO.load(str(policy), device="cpu")
+    torch.manual_seed(seed)
     obs, _ = env.reset(seed=seed, options={"network": network, "target": target,
                                            "run_seed": seed, "on_frame": on_frame,
                                            "frame_every": frame_every})
     reason = "options exhausted"
     while True:
-        action, _ = model.predict(obs, deterministic=True)
+        action, _ = model.predict(obs, deterministic=deterministic)
         obs, _, terminated, truncated, info = env.step(action)
         if terminated or truncated:
             reason = info.get("reason", reason)
