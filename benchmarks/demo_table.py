@@ -28,6 +28,13 @@ from piratenav.cli.args import network_options
 from piratenav.cli.main import build_parser
 
 
+def _clamp_deploy() -> str:
+    """How the top level acts with the shipped clamp drive: its card's ``deploy``."""
+    from piratenav.policies import card
+
+    return "mean" if card("clamp-drive").get("deploy") == "mean" else "sampled"
+
+
 def demo_options(extra: list[str]) -> dict[str, Any]:
     """The ``demo`` flags in ``extra`` (e.g. ``--first-length 4``) as :class:`DemoOptions`
     fields, parsed by the CLI's own parser."""
@@ -97,7 +104,8 @@ def main_() -> int:
         "",
         f"Command: `.venv/bin/python {cmd}`; network: {figures['network_args']}; "
         f"no video. Each seed is one network and one start roll, the same for both controllers. "
-        f"`hierarchy` = `piratenav demo` (the shipped clamp-drive policy with sampled actions "
+        f"`hierarchy` = `piratenav demo` (the shipped clamp-drive policy acting with its "
+        f"{_clamp_deploy()} action "
         f"where its initiation condition holds, the scripted rotate and turn, the scripted drive "
         f"elsewhere and as the fallback); `scripted` = `piratenav demo --scripted`.",
         "",

@@ -92,7 +92,10 @@ def test_the_registry_picks_the_learned_adapters_of_the_given_policies(
         assert sub.model.observation_space["state"].shape == \
             sub.task.observation_space["state"].shape
         assert sub.deterministic  # the new options deploy their mean action
-    assert not registry["clamp_drive"].deterministic  # type: ignore[attr-defined]
+    # the shipped clamp drive acts as its card says
+    from piratenav.policies import card
+    assert registry["clamp_drive"].deterministic == (  # type: ignore[attr-defined]
+        card("clamp-drive").get("deploy") == "mean")
     # half of the turn's policies is not enough
     half = build_registry(available=["clamp-drive"], policies={"enter-turn":
                                                                policies["enter-turn"]})

@@ -445,6 +445,9 @@ class LearnedClampDrive(LearnedOption):
         return (situation.kind == "drive" and ctl.rear_s >= situation.s_from
                 and self._stop(situation) - ctl.tip_s >= self.min_run)
 
+    #: On the final run, a stall this close (m) to the stop point ends the option as reached.
+    end_zone: float = 0.2
+
     def _stop(self, situation: Situation) -> float:
         return situation.s_goal - (self.end_slack if situation.final else 0.0)
 
@@ -460,9 +463,15 @@ class LearnedClampDrive(LearnedOption):
         goal = ClampDriveTask.goal_for(net, element, ctl.route.tangent(ctl.tip_s))
         stop = self._stop(situation)
         timeout = self.timeout_base + max(0.0, stop - ctl.tip_s) / self.timeout_speed
-        return self.act_until(ctx, self.sub, goal, success="reached",
-                              progress=lambda _: ctl.tip_s, timeout=timeout,
-                              done=lambda: ctl.tip_s >= stop)
+        outcome = self.act_until(ctx, self.sub, goal, success="reached",
+                                 progress=lambda _: ctl.tip_s, timeout=timeout,
+                                 done=lambda: ctl.tip_s >= stop)
+        if (situation.final and outcome.reason == "stalled"
+                and stop - ctl.tip_s <= self.end_zone):
+            # at the target's open end: a policy trained to stop clamped where a segment ends
+            # halts short of it; the top level's finish drives the rest
+            return Outcome(True, "stopped before the open end", outcome.steps)
+        return outcome
 
 
 #: How far (m) the front tip may be into a bend and the robot still count as before it (the

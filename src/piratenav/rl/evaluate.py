@@ -328,7 +328,7 @@ def evaluate(agent: str, policy: str | Path | None = None, episodes: int = 200, 
                   seed, deterministic, onnx is not None)
     # a bad model, env option or state shape: one line here, before any worker starts
     env, _, _ = _WORKER_CACHE[job.token] = _build(job)
-    success_rule = str(env.unwrapped.config.success_rule)
+    success_rule = str(getattr(env.unwrapped.config, "success_rule", "held"))
     t0 = time.monotonic()
     rows = run_job(job, episodes, workers, address, log)
     env.close()
