@@ -217,6 +217,7 @@ def cmd_ship(agent: str, args: argparse.Namespace) -> dict[str, Any]:
         "timesteps": timesteps,
         "wall_time": float(state.get("wall_time", summary.get("wall_time", 0.0))),
         "machine": summary.get("machine", state.get("machine", "")),
+        "seed": config.train.seed,
         "training": summarise(rows) if rows else None,
         "selection": selection,
         "eval_env": EVAL_ENV | {k: v for k, v in _recipe(agent)["env"].items()

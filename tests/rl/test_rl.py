@@ -163,14 +163,17 @@ def test_plot(tiny_run: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert all(Path(p).stat().st_size > 5000 for p in out["plots"])
 
 
-def test_shipped_card() -> None:
+@pytest.mark.parametrize("agent", ["clamp-drive", "back-turn"])
+def test_shipped_card(agent: str) -> None:
     from piratenav.policies import card, shipped_policy
 
-    assert shipped_policy("clamp-drive").stat().st_size < 5 * 2**20
-    c = card("clamp-drive")
-    for key in ("config", "timesteps", "wall_time", "machine", "seed", "eval"):
+    assert shipped_policy(agent).stat().st_size < 5 * 2**20
+    c = card(agent)
+    for key in ("config", "timesteps", "wall_time", "machine", "seed", "eval_mean",
+                "eval_sampled", "baselines", "deploy"):
         assert key in c
-    assert c["eval"]["episodes"] >= 200
+    assert c["eval_mean"]["episodes"] >= 200 and c["eval_mean"]["deterministic"]
+    assert c["eval_sampled"]["episodes"] >= 200 and not c["eval_sampled"]["deterministic"]
 
 
 # ---- bad input: one line on stderr, exit 2 -----------------------------------------------------
