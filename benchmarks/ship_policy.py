@@ -87,9 +87,9 @@ def overrides(agent: str, args: argparse.Namespace) -> dict[str, Any]:
     out["train.seed"] = args.train_seed
     if args.timesteps is not None:
         out["train.timesteps"] = args.timesteps
-    for item in args.set:
-        key, _, value = item.partition("=")
-        out[key] = value
+    from piratenav.cli.args import assignments
+
+    out.update(assignments(args.set))
     return out
 
 
@@ -116,8 +116,8 @@ def cmd_demos(agent: str, args: argparse.Namespace) -> dict[str, Any]:
 
     r = _recipe(agent)
     t0 = time.monotonic()
-    result = record_demos(agent, args.demo_episodes or r["demos"], demos_dir(agent, args), seed=args.demo_seed,
-                          max_attempts=r.get("demo_attempts"), env_overrides=dict(r["env"]))
+    result = record_demos(agent, args.demo_episodes or r["demos"], demos_dir(agent, args),
+                          seed=args.demo_seed, max_attempts=r.get("demo_attempts"), env_overrides=dict(r["env"]))
     out = {k: v for k, v in result.items() if k != "episodes"}
     out["recorded"] = len(result["episodes"])
     out["wall_s"] = round(time.monotonic() - t0, 1)
@@ -138,25 +138,28 @@ def cmd_train(agent: str, args: argparse.Namespace) -> dict[str, Any]:
     return train(None, out, resume=True, timesteps=steps, progress=False).summary
 
 
-def candidates(out: Path) -> list[tuple[str, Path]]:
-    """The cloned start and every kept checkpoint of a run, by their timesteps."""
+def candidates(out: Path) -> list[tuple[int, Path]]:
+    """(timesteps, model) of the cloned start and every kept checkpoint of a run, in order."""
     found = []
-    for ckpt in sorted((out / "checkpoints").glob("*")):
+    for ckpt in (out / "checkpoints").glob("*"):
         state = ckpt / "state.json"
         if (ckpt / "model.zip").exists() and state.exists():
-            steps = int(json.loads(state.read_text())["timesteps"])
-            found.append((steps, ckpt / "model.zip"))
-    return [(f"{steps}", path) for steps, path in sorted(found)]
+            found.append((int(json.loads(state.read_text())["timesteps"]), ckpt / "model.zip"))
+    return sorted(found)
+
+
+def eval_env(agent: str) -> dict[str, Any]:
+    """The env options every evaluation of ``agent``'s policy runs with: :data:`EVAL_ENV` and
+    the recipe's scenario."""
+    return {**EVAL_ENV, **_recipe(agent)["env"]}
 
 
 def _eval(agent: str, model: Path, episodes: int, seed: int, deterministic: bool,
           workers: int) -> dict[str, Any]:
     from piratenav.rl.evaluate import evaluate
 
-    env = dict(EVAL_ENV)
-    env.update({k: v for k, v in _recipe(agent)["env"].items() if k != "randomize"})
     ev = evaluate(agent, policy=model, episodes=episodes, seed=seed, deterministic=deterministic,
-                  env_overrides=env, workers=workers,
+                  env_overrides=eval_env(agent), workers=workers,
                   log=lambda line: print(line, file=sys.stderr))
     return {k: v for k, v in ev.items() if k != "policy"}
 
@@ -166,7 +169,7 @@ def cmd_select(agent: str, args: argparse.Namespace) -> dict[str, Any]:
     rows = []
     for steps, model in candidates(out):
         ev = _eval(agent, model, args.episodes, SELECT_SEED, True, args.workers)
-        rows.append({"timesteps": int(steps), "model": str(model),
+        rows.append({"timesteps": steps, "model": str(model),
                      "success_mean": ev["success_rate"],
                      "wrong_target_mean": ev.get("wrong_target_rate", 0.0)})
         print(json.dumps(rows[-1]), file=sys.stderr)
@@ -193,7 +196,8 @@ def cmd_ship(agent: str, args: argparse.Namespace) -> dict[str, Any]:
     state = json.loads(state_path.read_text()) if state_path.exists() else {}
     config = load_config(str(out / "config.json"))
     manifest = json.loads((demos_dir(agent, args) / "manifest.json").read_text())
-    summary = json.loads((out / "summary.json").read_text()) if (out / "summary.json").exists() else {}
+    summary_path = out / "summary.json"
+    summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
     timesteps = int(state.get("timesteps", summary.get("timesteps", 0)))
     rows = [r for r in read_episodes(out / "episodes.csv") if r["timestep"] <= timesteps] \
         if (out / "episodes.csv").exists() else []
@@ -220,15 +224,13 @@ def cmd_ship(agent: str, args: argparse.Namespace) -> dict[str, Any]:
         "seed": config.train.seed,
         "training": summarise(rows) if rows else None,
         "selection": selection,
-        "eval_env": EVAL_ENV | {k: v for k, v in _recipe(agent)["env"].items()
-                                if k != "randomize"},
+        "eval_env": eval_env(agent),
         "eval_mean": mean,
         "eval_sampled": sampled,
         "baselines": task_baselines(agent, "held"),
         "command": command_line(config),
         "eval_command": (f"piratenav eval {agent} --episodes {args.episodes} --seed {TEST_SEED} "
-                         + " ".join(f"--set env.{k}={v}" for k, v in
-                                    (EVAL_ENV | _recipe(agent)["env"]).items())
+                         + " ".join(f"--set env.{k}={v}" for k, v in eval_env(agent).items())
                          + " --deterministic --json"),
     }
     ship = Path(args.ship_dir) if args.ship_dir else policy_dir(agent)

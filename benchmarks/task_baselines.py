@@ -308,20 +308,6 @@ def parse_policies(items: Sequence[str]) -> dict[str, str]:
     return out
 
 
-def parse_sets(items: Sequence[str]) -> dict[str, Any]:
-    """``env.KEY=VALUE`` items → env options (values parsed as JSON where they parse)."""
-    out: dict[str, Any] = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep or not key.startswith("env.") or len(key) <= 4:
-            raise InputError("--set", f"expected env.KEY=VALUE, got {item!r}")
-        try:
-            out[key[4:]] = json.loads(value)
-        except json.JSONDecodeError:
-            out[key[4:]] = value
-    return out
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--episodes", type=int, default=50)
@@ -343,7 +329,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise InputError("--seed", f"must be >= 0, got {args.seed}")
         policies = parse_policies(args.policy)
         agents = [agent_task(a.strip(), "--agents").agent for a in args.agents.split(",")]
-        env_options = parse_sets(args.set)
+        from piratenav.cli.args import assignments
+
+        env_options = assignments(args.set, prefix="env.", command="task_baselines")
     except InputError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

@@ -149,10 +149,9 @@ def thread_switch(rollout: int, update: int) -> Any:
 def critic_parameters(policy: Any) -> set[str]:
     """Names of the parameters only the value function uses (its own layers; a features
     extractor shared with the actor is not among them)."""
-    names = {n for n, _ in policy.named_parameters()
-             if n.startswith(("value_net.", "mlp_extractor.value_net.", "mlp_extractor.critic",
-                              "vf_features_extractor.", "lstm_critic."))}
-    return names
+    return {n for n, _ in policy.named_parameters()
+            if n.startswith(("value_net.", "mlp_extractor.value_net.", "vf_features_extractor.",
+                             "lstm_critic."))}
 
 
 def critic_warmup(until: int) -> Any:
