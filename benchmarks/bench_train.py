@@ -12,11 +12,18 @@ the whole ``train()`` call (env start-up, model build and the final save include
 alone. ``rollout_s`` / ``update_s`` are per iteration (the update's time runs from the end of a
 rollout to the start of the next one), ``cpu_cores`` the process tree's CPU time over the
 learning loop's wall time. Never asserts on wall time.
+
+``--profile`` times the parts of the training (wrapping them: ~1 µs a call) and adds
+``breakdown``: seconds per PPO iteration spent in each part of the learner process — the env that steps in this process (steps, resets and world builds apart), waiting for
+and transferring from the worker processes, policy inference during the rollout, the VecEnv
+wrappers (VecNormalize, image transpose), the rollout buffer, the callbacks, and the PPO update
+(forward, backward, optimizer, the rest) — with ``share`` of the iteration for each.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import tempfile
@@ -112,8 +119,92 @@ def _r(values: list[float]) -> list[float]:
     return [round(v, 2) for v in values]
 
 
+#: The parts of the breakdown: name → (module, class or None, attribute) whose calls are timed.
+_PARTS: dict[str, tuple[str, str | None, str]] = {
+    "in_process_env": ("piratenav.rl.envs", "_InProcessRemote", "send"),
+    "in_process_resets": ("stable_baselines3.common.monitor", "Monitor", "reset"),
+    "world_builds": ("piratenav.sim.world", None, "_compile"),
+    "step_wait": ("stable_baselines3.common.vec_env.subproc_vec_env", "SubprocVecEnv", "step_wait"),
+    "wrappers": ("stable_baselines3.common.vec_env.vec_transpose", "VecTransposeImage",
+                 "step_wait"),
+    "inference": ("stable_baselines3.common.policies", "ActorCriticPolicy", "forward"),
+    "rollout_buffer": ("stable_baselines3.common.buffers", "DictRolloutBuffer", "add"),
+    "callbacks": ("stable_baselines3.common.callbacks", "BaseCallback", "on_step"),
+    "rollout": ("stable_baselines3.common.on_policy_algorithm", "OnPolicyAlgorithm",
+                "collect_rollouts"),
+    "update": ("stable_baselines3.ppo.ppo", "PPO", "train"),
+    "update_forward": ("stable_baselines3.common.policies", "ActorCriticPolicy",
+                       "evaluate_actions"),
+    "update_backward": ("torch", "Tensor", "backward"),
+    "update_optimizer": ("torch.optim.adam", "Adam", "step"),
+}
+
+
+class PartTimers:
+    """Wall time spent in each of :data:`_PARTS` in this process (outermost calls only, so a
+    recursive or nested call is not counted twice), by wrapping them while the ``with`` lasts."""
+
+    def __init__(self) -> None:
+        self.seconds = dict.fromkeys(_PARTS, 0.0)
+        self._saved: list[tuple[Any, str, Any]] = []
+
+    def __enter__(self) -> PartTimers:
+        import importlib
+
+        for part, (module, cls, attr) in _PARTS.items():
+            owner = importlib.import_module(module)
+            owner = getattr(owner, cls) if cls else owner
+            original = owner.__dict__[attr] if cls else getattr(owner, attr)
+            self._saved.append((owner, attr, original))
+            setattr(owner, attr, self._timed(part, original))
+        return self
+
+    def _timed(self, part: str, original: Any) -> Any:
+        depth = [0]
+        seconds = self.seconds
+
+        def timed(*args: Any, **kwargs: Any) -> Any:
+            depth[0] += 1
+            t0 = time.perf_counter()
+            try:
+                return original(*args, **kwargs)
+            finally:
+                depth[0] -= 1
+                if depth[0] == 0:
+                    seconds[part] += time.perf_counter() - t0
+
+        return timed
+
+    def __exit__(self, *exc: Any) -> None:
+        for owner, attr, original in reversed(self._saved):
+            setattr(owner, attr, original)
+
+    def breakdown(self, iterations: int) -> dict[str, dict[str, float]]:
+        """Seconds per iteration (and share of one) of each part; ``wrappers`` and
+        ``wait_and_transfer`` are net of what they call, ``*_other`` the rest of their phase."""
+        c = {k: v / max(iterations, 1) for k, v in self.seconds.items()}
+        parts = {
+            "in_process_env_steps": c["in_process_env"] - c["in_process_resets"],
+            "in_process_resets": c["in_process_resets"] - c["world_builds"],
+            "world_builds": c["world_builds"],
+            "wait_and_transfer": c["step_wait"],
+            "wrappers": c["wrappers"] - c["step_wait"],
+            "inference": c["inference"],
+            "rollout_buffer": c["rollout_buffer"],
+            "callbacks": c["callbacks"],
+        }
+        parts["rollout_other"] = c["rollout"] - sum(parts.values())
+        parts.update(update_forward=c["update_forward"], update_backward=c["update_backward"],
+                     update_optimizer=c["update_optimizer"])
+        parts["update_other"] = (c["update"] - c["update_forward"] - c["update_backward"]
+                                 - c["update_optimizer"])
+        total = c["rollout"] + c["update"]
+        return {k: {"s": round(v, 3), "share": round(v / total, 3) if total else 0.0}
+                for k, v in parts.items()}
+
+
 def bench(agent: str, model: str | None, timesteps: int, envs: int, env_steps: int, seed: int,
-          overrides: dict[str, Any] | None = None) -> dict[str, Any]:
+          overrides: dict[str, Any] | None = None, profile: bool = False) -> dict[str, Any]:
     """Measure ``env_steps_per_s`` and then a training run; see the module doc."""
     from piratenav.rl.config import make_config
     from piratenav.rl.train import train
@@ -126,10 +217,13 @@ def bench(agent: str, model: str | None, timesteps: int, envs: int, env_steps: i
     env_rate = env_steps_per_s(config.env_id, dict(config.env), env_steps, seed)
     timer = IterationTimer()
     with tempfile.TemporaryDirectory(prefix="bench_train-") as tmp:
+        timers = PartTimers()
         t0 = time.perf_counter()
-        result = train(config, Path(tmp) / "run", progress=False, callbacks=[timer])
+        with timers if profile else contextlib.nullcontext():
+            result = train(config, Path(tmp) / "run", progress=False, callbacks=[timer])
         wall = time.perf_counter() - t0
     rate = result.timesteps / wall
+    extra = {"breakdown": timers.breakdown(len(timer.rollout_s))} if profile else {}
     return {
         "agent": agent, "model": config.policy.model, "envs": envs, "timesteps": result.timesteps,
         "n_steps": config.ppo.n_steps, "batch_size": config.ppo.batch_size,
@@ -141,7 +235,7 @@ def bench(agent: str, model: str | None, timesteps: int, envs: int, env_steps: i
         "train_wall_s": round(wall, 2),
         "rollout_s": _r(timer.rollout_s), "update_s": _r(timer.update_s),
         "cpu_cores": round(timer.cpu_s / timer.learn_s, 2),
-        "load_average": [round(x, 2) for x in os.getloadavg()],
+        "load_average": [round(x, 2) for x in os.getloadavg()], **extra,
     }
 
 
@@ -160,10 +254,12 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="config override (as piratenav train --set)")
+    parser.add_argument("--profile", action="store_true",
+                        help="time the parts of the training: add the per-iteration breakdown")
     args = parser.parse_args()
     overrides = dict(parse_assignment(s) for s in args.set)
     print(json.dumps(bench(args.agent, args.model, args.timesteps, args.envs, args.env_steps,
-                           args.seed, overrides)))
+                           args.seed, overrides, profile=args.profile)))
 
 
 if __name__ == "__main__":

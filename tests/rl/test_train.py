@@ -220,3 +220,97 @@ def test_bench_train_prints_the_keys(tmp_path: Path) -> None:
     assert result["ratio"] == pytest.approx(result["train_steps_per_s"] / result["env_steps_per_s"],
                                             rel=0.01)
     assert len(result["rollout_s"]) == len(result["update_s"]) == 2  # two 64-step iterations
+
+
+@pytest.mark.parametrize("model", ["old-cnn", "new-cnn"])
+def test_bfloat16_convolutions_give_float32_features_close_to_float32(model: str) -> None:
+    """``policy.cnn_precision=bfloat16`` runs the convolutions in bfloat16 and hands the rest of
+    the model float32 features within bfloat16's rounding of the float32 ones."""
+    import gymnasium as gym
+    import torch
+
+    from piratenav.rl.policies import NewCNN, OldCNN
+
+    space = gym.spaces.Dict({"image": gym.spaces.Box(0, 255, (3, 64, 64), np.uint8),
+                             "state": gym.spaces.Box(-1.0, 1.0, (5,), np.float32)})
+    cls = OldCNN if model == "old-cnn" else NewCNN
+    torch.manual_seed(0)
+    exact = cls(space)
+    fast = cls(space, precision="bfloat16")
+    fast.load_state_dict(exact.state_dict())
+    seen: list[torch.dtype] = []
+    fast.cnn[2].register_forward_hook(lambda _m, _a, out: seen.append(out.dtype))
+    obs = {"image": torch.rand(4, 3, 64, 64), "state": torch.rand(4, 5)}
+    with torch.no_grad():
+        a, b = exact(obs), fast(obs)
+    assert seen == [torch.bfloat16] and b.dtype == torch.float32
+    torch.testing.assert_close(b, a, atol=0.05, rtol=0.02)
+    assert not torch.equal(a, b)
+
+
+def test_policies_use_fused_adam_with_ppo_eps() -> None:
+    from piratenav.rl.config import PolicyConfig
+    from piratenav.rl.policies import policy_spec
+
+    for model in ("old-cnn", "new-cnn", "lstm", "state-mlp"):
+        _, kwargs = policy_spec(PolicyConfig(model=model))
+        assert kwargs["optimizer_kwargs"] == {"eps": 1e-5, "fused": True}
+    _, kwargs = policy_spec(PolicyConfig(model="new-cnn", cnn_precision="bfloat16"))
+    assert kwargs["features_extractor_kwargs"]["precision"] == "bfloat16"
+
+
+def test_training_vec_env_steps_its_last_env_in_process_like_subprocesses() -> None:
+    """With two envs, the last steps in this process: the same observations, rewards, dones and
+    infos as SB3's SubprocVecEnv of the same envs, episode ends and resets included."""
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    from piratenav.rl.envs import _EnvFactory, _InProcessRemote, _TrainSeeds, make_train_vec_env
+
+    config = make_config("clamp-drive", {k: v for k, v in TINY.items() if k.startswith("env.")})
+    mixed = make_train_vec_env(config.env_id, config.env, 2, 3, 0)
+    plain = SubprocVecEnv([_EnvFactory(config.env_id, config.env, _TrainSeeds(3, 0, i))
+                           for i in range(2)], start_method="fork")
+    try:
+        assert isinstance(mixed.remotes[-1], _InProcessRemote) and len(mixed.processes) == 1
+        assert mixed.num_envs == 2 and mixed.observation_space == plain.observation_space
+        for venv in (mixed, plain):
+            venv.action_space.seed(0)
+        a, b = mixed.reset(), plain.reset()
+        rng = np.random.default_rng(0)
+        dones = 0
+        for _ in range(150):
+            actions = rng.uniform(-1, 1, (2, *mixed.action_space.shape)).astype(np.float32)
+            (oa, ra, da, ia), (ob, rb, db, ib) = mixed.step(actions), plain.step(actions)
+            for key in oa:
+                np.testing.assert_array_equal(oa[key], ob[key])
+            np.testing.assert_array_equal(ra, rb)
+            np.testing.assert_array_equal(da, db)
+            assert [i["episode_seed"] for i in ia] == [i["episode_seed"] for i in ib]
+            dones += int(da.sum())
+        assert dones >= 2  # episodes ended, and the in-process env reset like a worker
+        assert mixed.get_attr("spec")[1].id == config.env_id
+        assert mixed.env_method("get_wrapper_attr", "spec", indices=[1])[0].id == config.env_id
+        assert mixed.env_is_wrapped(Monitor) == [True, True]
+    finally:
+        mixed.close()
+        plain.close()
+    assert mixed.closed
+
+
+def test_bench_train_breakdown(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    flags = [f"--set={k}={json.dumps(v) if isinstance(v, list) else v}" for k, v in TINY.items()
+             if k not in ("train.n_envs", "train.timesteps")]
+    out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_train.py"),
+                          "--timesteps", "256", "--envs", "2", "--env-steps", "10", "--profile",
+                          *flags], capture_output=True, text=True, timeout=600, check=True,
+                         cwd=tmp_path)
+    result = json.loads(out.stdout.strip().splitlines()[-1])
+    parts = result["breakdown"]
+    assert {"in_process_env_steps", "wait_and_transfer", "inference", "update_backward",
+            "update_other", "rollout_other"} <= set(parts)
+    assert parts["in_process_env_steps"]["s"] > 0 and parts["update_backward"]["s"] > 0
+    assert sum(p["share"] for p in parts.values()) == pytest.approx(1.0, abs=0.02)

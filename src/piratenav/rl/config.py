@@ -113,6 +113,9 @@ class PolicyConfig(FrozenModel):
     goal_at_last_layer: bool | None = None
     #: Hidden width of the LSTM model.
     lstm_hidden_size: int = Field(default=128, ge=8, le=1024)
+    #: Arithmetic of the CNNs' convolutions. ``bfloat16`` runs them under CPU autocast (AMX /
+    #: AVX-512-BF16 kernels where the CPU has them), the rest of the model in float32.
+    cnn_precision: Literal["float32", "bfloat16"] = "float32"
 
 
 class TrainConfig(FrozenModel):

@@ -110,15 +110,91 @@ class _EnvFactory:
         return make_env(self.env_id, self.env_kwargs, self.seeds)
 
 
+class _InProcessRemote:
+    """Stands in for a worker's end of a pipe, served by an env in *this* process: each command
+    :class:`~stable_baselines3.common.vec_env.SubprocVecEnv` sends runs when it is sent, and
+    ``recv`` returns its answer (the protocol of SB3's ``_worker``)."""
+
+    def __init__(self, env_fn: Callable[[], gym.Env[Any, Any]]) -> None:
+        from stable_baselines3.common.vec_env.patch_gym import _patch_env
+
+        self.env = _patch_env(env_fn())
+        self._reset_info: dict[str, Any] = {}
+        self._answer: Any = None
+
+    def send(self, message: tuple[str, Any]) -> None:
+        from stable_baselines3.common.env_util import is_wrapped
+
+        command, data = message
+        env = self.env
+        if command == "step":
+            obs, reward, terminated, truncated, info = env.step(data)
+            done = terminated or truncated
+            info["TimeLimit.truncated"] = truncated and not terminated
+            if done:
+                info["terminal_observation"] = obs
+                obs, self._reset_info = env.reset()
+            self._answer = (obs, reward, done, info, self._reset_info)
+        elif command == "reset":
+            obs, self._reset_info = env.reset(seed=data[0], **({"options": data[1]} if data[1] else {}))
+            self._answer = (obs, self._reset_info)
+        elif command == "close":
+            env.close()
+        elif command == "get_spaces":
+            self._answer = (env.observation_space, env.action_space)
+        elif command == "env_method":
+            self._answer = env.get_wrapper_attr(data[0])(*data[1], **data[2])
+        elif command == "get_attr":
+            self._answer = env.get_wrapper_attr(data)
+        elif command == "has_attr":
+            try:
+                env.get_wrapper_attr(data)
+                self._answer = True
+            except AttributeError:
+                self._answer = False
+        elif command == "set_attr":
+            self._answer = setattr(env, data[0], data[1])  # type: ignore[func-returns-value]
+        elif command == "is_wrapped":
+            self._answer = is_wrapped(env, data)
+        elif command == "render":
+            self._answer = env.render()
+        else:
+            raise NotImplementedError(f"`{command}` is not implemented in the in-process env")
+
+    def recv(self) -> Any:
+        return self._answer
+
+    def close(self) -> None:
+        pass
+
+
+def _in_process_last_vec_env(env_fns: list[Callable[[], gym.Env[Any, Any]]],
+                             start_method: str) -> Any:
+    """A ``SubprocVecEnv`` whose last env steps in this process, after the others were sent their
+    actions: the learner's core works instead of sleeping in ``recv``, and two cores run two
+    processes rather than three (each wake-up of a sleeping process costs ~0.3 ms here)."""
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+    from stable_baselines3.common.vec_env.base_vec_env import VecEnv
+
+    class InProcessLastVecEnv(SubprocVecEnv):
+        def __init__(self) -> None:
+            super().__init__(env_fns[:-1], start_method=start_method)
+            self.remotes = (*self.remotes, _InProcessRemote(env_fns[-1]))
+            VecEnv.__init__(self, len(env_fns), self.observation_space, self.action_space)
+
+    return InProcessLastVecEnv()
+
+
 def make_train_vec_env(env_id: str, env_kwargs: dict[str, Any], n_envs: int, run_seed: int,
                        resume: int, start_method: str = "fork") -> Any:
-    """``n_envs`` training envs: subprocesses when more than one, forked by default (they start
-    in a few seconds less than ``forkserver``'s, which re-imports everything; the workers run no
-    torch, so the learner's thread pools do not matter to them)."""
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+    """``n_envs`` training envs. With more than one, all but the last step in subprocesses
+    (forked by default: they start in a few seconds less than ``forkserver``'s, which re-imports
+    everything; the workers run no torch, so the learner's thread pools do not matter to them)
+    and the last in this process (:func:`_in_process_last_vec_env`)."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
 
     factories = [_EnvFactory(env_id, env_kwargs, _TrainSeeds(run_seed, resume, i))
                  for i in range(n_envs)]
     if n_envs == 1:
         return DummyVecEnv(factories)  # type: ignore[arg-type]
-    return SubprocVecEnv(factories, start_method=start_method)  # type: ignore[arg-type]
+    return _in_process_last_vec_env(factories, start_method)  # type: ignore[arg-type]

@@ -47,7 +47,8 @@ class _PirateExtractor(BaseFeaturesExtractor):
     kernels: tuple[int, int] = (5, 5)
 
     def __init__(self, observation_space: gym.spaces.Dict, hidden: int = 0,
-                 activation: type[nn.Module] = nn.Tanh, goal_at_last_layer: bool = False) -> None:
+                 activation: type[nn.Module] = nn.Tanh, goal_at_last_layer: bool = False,
+                 precision: str = "float32") -> None:
         image = observation_space["image"]
         state = observation_space["state"]
         goal = observation_space.spaces.get("goal")
@@ -67,6 +68,7 @@ class _PirateExtractor(BaseFeaturesExtractor):
         self.cnn = cnn
         self.hidden = nn.Sequential(nn.Linear(n_in, hidden), activation()) if hidden else None
         self.goal_at_last_layer = goal_at_last_layer
+        self.bfloat16 = precision == "bfloat16"
         self.has_goal = goal is not None
         self.register_buffer("state_scale", _bound(state))
         if goal is not None:
@@ -76,7 +78,9 @@ class _PirateExtractor(BaseFeaturesExtractor):
         # a channels-last image makes oneDNN pick its NHWC kernels (same weights and outputs up
         # to rounding; measured 1.1x (old CNN) and 1.6x (new CNN) faster per PPO minibatch)
         image = obs["image"].contiguous(memory_format=torch.channels_last)
-        parts = [self.cnn(image), obs["state"] / self.state_scale]
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.bfloat16):
+            features = self.cnn(image)
+        parts = [features.float(), obs["state"] / self.state_scale]
         goal = obs["goal"] / self.goal_scale if self.has_goal else None
         if goal is not None and not self.goal_at_last_layer:
             parts.append(goal)
@@ -94,9 +98,10 @@ class OldCNN(_PirateExtractor):
     filters = (5, 10)
     kernels = (5, 5)
 
-    def __init__(self, observation_space: gym.spaces.Dict, goal_at_last_layer: bool = False) -> None:
+    def __init__(self, observation_space: gym.spaces.Dict, goal_at_last_layer: bool = False,
+                 precision: str = "float32") -> None:
         super().__init__(observation_space, hidden=0, activation=nn.Tanh,
-                         goal_at_last_layer=goal_at_last_layer)
+                         goal_at_last_layer=goal_at_last_layer, precision=precision)
 
 
 class NewCNN(_PirateExtractor):
@@ -105,9 +110,10 @@ class NewCNN(_PirateExtractor):
     filters = (35, 35)
     kernels = (3, 5)
 
-    def __init__(self, observation_space: gym.spaces.Dict, goal_at_last_layer: bool = True) -> None:
+    def __init__(self, observation_space: gym.spaces.Dict, goal_at_last_layer: bool = True,
+                 precision: str = "float32") -> None:
         super().__init__(observation_space, hidden=128, activation=nn.ReLU,
-                         goal_at_last_layer=goal_at_last_layer)
+                         goal_at_last_layer=goal_at_last_layer, precision=precision)
 
 
 class StateMLP(BaseFeaturesExtractor):
@@ -125,25 +131,35 @@ class StateMLP(BaseFeaturesExtractor):
         return obs["state"] / self.state_scale
 
 
+#: SB3's Adam settings for PPO (eps 1e-5), with the fused kernel: one pass over all parameters
+#: per step instead of a dozen small ops per tensor (the same update up to rounding).
+OPTIMIZER_KWARGS: dict[str, Any] = {"eps": 1e-5, "fused": True}
+
+
 def policy_spec(config: PolicyConfig, log_std_init: float = 0.0) -> tuple[str, dict[str, Any]]:
     """SB3 policy name and ``policy_kwargs`` for a :class:`PolicyConfig`."""
     if config.model == "state-mlp":
         return "MultiInputPolicy", {
             "features_extractor_class": StateMLP, "net_arch": {"pi": [64, 64], "vf": [64, 64]},
-            "activation_fn": nn.Tanh, "log_std_init": log_std_init}
+            "activation_fn": nn.Tanh, "log_std_init": log_std_init,
+            "optimizer_kwargs": dict(OPTIMIZER_KWARGS)}
     if config.model == "old-cnn":
         goal_last = bool(config.goal_at_last_layer) if config.goal_at_last_layer is not None else False
         return "MultiInputPolicy", {
             "features_extractor_class": OldCNN,
-            "features_extractor_kwargs": {"goal_at_last_layer": goal_last},
+            "features_extractor_kwargs": {"goal_at_last_layer": goal_last,
+                                          "precision": config.cnn_precision},
             "net_arch": {"pi": [64, 64], "vf": [64, 64]}, "activation_fn": nn.Tanh,
-            "log_std_init": log_std_init, "normalize_images": True}
+            "log_std_init": log_std_init, "normalize_images": True,
+            "optimizer_kwargs": dict(OPTIMIZER_KWARGS)}
     goal_last = True if config.goal_at_last_layer is None else bool(config.goal_at_last_layer)
     kwargs: dict[str, Any] = {
         "features_extractor_class": NewCNN,
-        "features_extractor_kwargs": {"goal_at_last_layer": goal_last},
+        "features_extractor_kwargs": {"goal_at_last_layer": goal_last,
+                                      "precision": config.cnn_precision},
         "net_arch": {"pi": [128], "vf": [128]}, "activation_fn": nn.ReLU,
-        "log_std_init": log_std_init, "normalize_images": True}
+        "log_std_init": log_std_init, "normalize_images": True,
+        "optimizer_kwargs": dict(OPTIMIZER_KWARGS)}
     if config.model == "new-cnn":
         return "MultiInputPolicy", kwargs
     kwargs.update(lstm_hidden_size=config.lstm_hidden_size, n_lstm_layers=1,

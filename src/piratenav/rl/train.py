@@ -226,10 +226,11 @@ def _callbacks(run_dir: Path, config: RunConfig, state: dict[str, Any], t0: floa
                 self.checkpoint()
 
         def _on_step(self) -> bool:
+            finished = [info for info in self.locals.get("infos", []) if "episode" in info]
+            if not finished:
+                return not self.stopped
             iteration = self.num_timesteps // (config.ppo.n_steps * config.train.n_envs)
-            for info in self.locals.get("infos", []):
-                if "episode" not in info:
-                    continue
+            for info in finished:
                 self.state["episodes"] += 1
                 row = episode_row(info, episode=self.state["episodes"], timestep=self.num_timesteps,
                                   iteration=iteration, wall_time=round(self.wall(), 2))
@@ -243,8 +244,7 @@ def _callbacks(run_dir: Path, config: RunConfig, state: dict[str, Any], t0: floa
                 if (target > 0 and len(self.window) >= config.train.success_window
                         and rate >= target):
                     self.stopped = True
-            if self.fh is not None:
-                self.fh.flush()
+            self.fh.flush()
             return not self.stopped
 
         def checkpoint(self) -> None:
