@@ -314,3 +314,47 @@ def test_bench_train_breakdown(tmp_path: Path) -> None:
             "update_other", "rollout_other"} <= set(parts)
     assert parts["in_process_env_steps"]["s"] > 0 and parts["update_backward"]["s"] > 0
     assert sum(p["share"] for p in parts.values()) == pytest.approx(1.0, abs=0.02)
+
+
+def test_bench_precision_compares_the_two_updates(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    flags = [f"--set={k}={json.dumps(v) if isinstance(v, list) else v}" for k, v in TINY.items()
+             if k not in ("train.n_envs", "train.timesteps")]
+    out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_precision.py"),
+                          "--agent", "clamp-drive", "--model", "new-cnn", "--set=train.n_envs=2",
+                          *flags], capture_output=True, text=True, timeout=600, check=True,
+                         cwd=tmp_path)
+    result = json.loads(out.stdout.strip().splitlines()[-1])
+    assert result["steps"] == 128 and result["model"] == "new-cnn"
+    assert 0.9 < result["grad_cosine"] < 1.0  # close, and not the same computation
+    assert result["kl_update"] > 0 and result["update_s"]["bfloat16"] > 0
+
+
+def test_lstm_sequences_in_one_call_match_sb3_contribs_step_loop() -> None:
+    """:func:`process_sequence` gives sb3-contrib's outputs and final states: in one LSTM call
+    where episodes start only at sequences' first steps, through sb3-contrib's loop otherwise."""
+    import torch
+    from sb3_contrib.common.recurrent.policies import RecurrentActorCriticPolicy
+
+    from piratenav.rl.policies import PirateLstmPolicy, process_sequence
+
+    assert PirateLstmPolicy._process_sequence is process_sequence
+    torch.manual_seed(0)
+    lstm = torch.nn.LSTM(6, 5)
+    n_seq, length = 4, 7
+    features = torch.randn(n_seq * length, 6)
+    states = (torch.randn(1, n_seq, 5), torch.randn(1, n_seq, 5))
+    first_only = torch.zeros(n_seq, length)
+    first_only[[0, 2], 0] = 1.0
+    middle = first_only.clone()
+    middle[1, 3] = 1.0
+    for starts in (first_only, middle, torch.zeros(n_seq, length)):
+        with torch.no_grad():
+            ours, (h, c) = process_sequence(features, states, starts.flatten(), lstm)
+            ref, (rh, rc) = RecurrentActorCriticPolicy._process_sequence(features, states,
+                                                                         starts.flatten(), lstm)
+        torch.testing.assert_close(ours, ref)
+        torch.testing.assert_close(h, rh)
+        torch.testing.assert_close(c, rc)
