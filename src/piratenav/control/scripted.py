@@ -48,6 +48,10 @@ class ScriptedController(TurningController):
         """Both halves within ``roll_tolerance`` of roll ``goal``."""
         return self._roll_ok(goal)
 
+    def roll_point(self, bend: Bend) -> float:
+        """Route arclength the front tip rolls at for ``bend``: ``roll_clearance`` before it."""
+        return bend.s_entry - self.cfg.roll_clearance
+
     def roll_for(self, bend: Bend, goal: float | None = None) -> None:
         """Roll to ``goal`` (default: the roll ``bend`` asks for, :meth:`required_roll`) unless
         already there."""
@@ -55,7 +59,7 @@ class ScriptedController(TurningController):
         if not self._roll_ok(goal):
             # roll close to the bend: away from the open start port, where a few
             # millimetres of slip per swap (vertical pipes) would otherwise add up
-            near = bend.s_entry - self.cfg.roll_clearance
+            near = self.roll_point(bend)
             if self.tip_s < near:
                 self.drive_to(near)
             self.roll_to(goal)

@@ -47,6 +47,8 @@ class MapController(ScriptedController):
         super().__init__(*args, **kwargs)  # type: ignore[arg-type]
         self.sharp_corners = sharp_corners
         self.branch: dict[int, np.ndarray] = {}
+        #: Bends (by element) that are tees turned into from their run (:class:`LegBend`).
+        self.from_run: set[int] = set()
         self.flip = False
         self.monitor._route_set = _Everything()  # type: ignore[assignment]
 
@@ -61,6 +63,15 @@ class MapController(ScriptedController):
                 return roll
         near = self._nearer(roll)
         return wrap_angle(near + math.pi) if self.flip else near
+
+    def roll_point(self, bend: Bend) -> float:
+        """A tee turned into from its run rolls ``roll_clearance`` before its side opening
+        (the pipe is whole up to there): a junction just behind it may leave no room for the
+        whole robot before the tee's entry, and a half still in a bend does not roll."""
+        if bend.element in self.from_run and not bend.straight_on:
+            return self.route.line.project(bend.centre) - bend.diameter / 2.0 \
+                - self.cfg.roll_clearance
+        return super().roll_point(bend)
 
     def needs_steering(self, bend: Bend) -> bool:
         if bend.straight_on:
@@ -235,6 +246,7 @@ class RobotView:
         ctl.set_route(route)
         if leg.bend is not None and leg.bend.branch is not None:
             ctl.branch[0] = np.array(leg.bend.branch, float)
+        ctl.from_run = {0} if leg.bend is not None and leg.bend.from_run else set()
         seen_turning: list[float] = []
         cat = s.catalogue
         ahead_room = max(cat.tee_arm, cat.bend_radius) + ctl.cfg.roll_clearance
