@@ -12,7 +12,7 @@ again.
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -74,6 +74,36 @@ class TurningController(RollingController):
             return False
         return bend.kind == "tee" or self.world.network.elements[bend.element].sharp
 
+    def turns_from_run(self, bend: Bend) -> bool:
+        """``bend`` is a tee entered along its run and left by its side opening (ports 0, 1
+        are a tee's run, 2 its branch)."""
+        return bend.kind == "tee" and bend.entry != 2 and bend.exit == 2
+
+    def back_in_line(self, bend: Bend, tolerance: float = math.radians(5.0)) -> bool:
+        """The back V's wall-A wheels (0 and 2) lie along the incoming pipe: the back half is
+        out of any bend behind the junction."""
+        d = self.wheel_pos(2) - self.wheel_pos(0)
+        return float(np.dot(d, bend.t_in)) >= math.cos(tolerance) * float(np.linalg.norm(d))
+
+    def _approach_stop(self, bend: Bend) -> Callable[[], bool]:
+        """When the approach to a follow-the-leader turn may stop. The tip stops before the
+        path's arc; but a turn from a tee's run with a bend just behind (the back V still in
+        it cannot hold the robot against the lead of the front, in a wide pipe) drives on,
+        clamped, until the back half is out of the bend or the front V's apex wheel (on the
+        inner wall, the opening's side) is ``wheel_radius`` + 5 mm before the opening."""
+        cfg = self.cfg
+        a_stop = cfg.exit_offset - cfg.turn_radius - 0.01
+        tc = self.turn_coords
+        if not self.turns_from_run(bend):
+            return lambda: tc(bend, self.tip())[0] >= a_stop
+        a_apex = -bend.diameter / 2.0 - self.robot.wheel_radius - 0.005
+
+        def stop() -> bool:
+            if tc(bend, self.tip())[0] < a_stop:
+                return False
+            return self.back_in_line(bend) or tc(bend, self.wheel_pos(4))[0] >= a_apex
+        return stop
+
     def steer(self, bend: Bend) -> None:
         """Take ``bend`` towards its outlet ``bend.exit``, from anywhere in the straight before
         it (rolled by :meth:`required_roll`) to the robot clamped past it."""
@@ -89,9 +119,10 @@ class TurningController(RollingController):
             return
         a_stop = cfg.exit_offset - cfg.turn_radius - 0.01
         tip_a = lambda: self.turn_coords(bend, self.tip())[0]  # noqa: E731
+        stop = self._approach_stop(bend)
         self._move(f"approach {bend.kind} {bend.element}")
         self.watch(tip_a)
-        while tip_a() < a_stop:
+        while not stop():
             left = a_stop - tip_a()
             self.wheels = np.full(6, cfg.drive_speed if left > cfg.slow_distance
                                   else cfg.slow_speed)

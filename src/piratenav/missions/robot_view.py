@@ -68,10 +68,14 @@ class MapController(ScriptedController):
         """A tee turned into from its run rolls ``roll_clearance`` before its side opening
         (the pipe is whole up to there): a junction just behind it may leave no room for the
         whole robot before the tee's entry, and a half still in a bend does not roll."""
-        if bend.element in self.from_run and not bend.straight_on:
+        if self.turns_from_run(bend):
             return self.route.line.project(bend.centre) - bend.diameter / 2.0 \
                 - self.cfg.roll_clearance
         return super().roll_point(bend)
+
+    def turns_from_run(self, bend: Bend) -> bool:
+        """The leg's tee is turned into from its run (:class:`LegBend`'s ``from_run``)."""
+        return bend.element in self.from_run and not bend.straight_on
 
     def needs_steering(self, bend: Bend) -> bool:
         if bend.straight_on:
