@@ -6,7 +6,8 @@ the front joints are recomputed every control step so the front stations lie on 
 planar path (:func:`turn_path`: the outer wall of the incoming pipe, an arc, the exit axis),
 with the front V's apex on the inner wall of the turn; then the front V clamps in the exit pipe
 and the back half follows the same path backwards while all wheels drive, and the back clamps
-again.
+again. Turning from a tee's run into its side with a bend just behind, the clamped approach
+goes on until the back half is out of that bend: the push needs the back V to hold.
 """
 
 from __future__ import annotations
