@@ -66,7 +66,7 @@ def test_turn_down_into_a_side_opening_from_the_run(start: np.ndarray, corner_to
 
     assert view.follow(Leg(corner, _dir(start), LegBend("corner", corner, _dir(corner_to),
                                                         diameter=diameter)), see_tee) == "seen"
-    turn = LegBend("tee", tee, _dir(-Z), diameter=diameter, from_run=True)
+    turn = LegBend("tee", tee, _dir(-Z), diameter=diameter, along_run=True)
     assert view.follow(Leg(tee, _dir(corner_to), turn, 0.55), lambda _: None) == "end"
     ctl = sim.ctl
     depth = lambda p: float(np.dot(p - tee, -Z))  # noqa: E731

@@ -211,7 +211,7 @@ class FrontierExplorer:
             branch = None
             if out == leaving:
                 branch = next(p for p in node.ports if p not in (entry, out))
-            from_run = node.kind == "tee" and out != leaving and leaving in node.ports
+            along_run = node.kind == "tee" and leaving in node.ports
             leg = Leg(node.position, leaving, LegBend(node.kind, node.position, out, branch,
-                                                     node.diameter, from_run))
+                                                     node.diameter, along_run))
             leaving = out

@@ -306,15 +306,15 @@ class TopoMap:
 class LegBend:
     """A mapped junction on a leg: its kind, centre, the outlet taken and, for a tee passed
     straight on, its branch direction (the roll keeps the wheels off the opening).
-    ``from_run``: a tee turned into its side opening from its run, so the pipe ahead stays
-    whole up to the opening."""
+    ``along_run``: a tee the leg comes to along its run (to pass it or to turn into its side
+    opening), so the pipe ahead stays whole up to the opening."""
 
     kind: str
     centre: np.ndarray
     t_out: Dir
     branch: Dir | None = None
     diameter: float = 0.1
-    from_run: bool = False
+    along_run: bool = False
 
 
 @dataclass(frozen=True)

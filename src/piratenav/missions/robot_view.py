@@ -47,8 +47,8 @@ class MapController(ScriptedController):
         super().__init__(*args, **kwargs)  # type: ignore[arg-type]
         self.sharp_corners = sharp_corners
         self.branch: dict[int, np.ndarray] = {}
-        #: Bends (by element) that are tees turned into from their run (:class:`LegBend`).
-        self.from_run: set[int] = set()
+        #: Bends (by element) that are tees come to along their run (:class:`LegBend`).
+        self.along_run: set[int] = set()
         self.flip = False
         self.monitor._route_set = _Everything()  # type: ignore[assignment]
 
@@ -67,15 +67,16 @@ class MapController(ScriptedController):
     def roll_point(self, bend: Bend) -> float:
         """A tee turned into from its run rolls ``roll_clearance`` before its side opening
         (the pipe is whole up to there): a junction just behind it may leave no room for the
-        whole robot before the tee's entry, and a half still in a bend does not roll."""
+        whole robot before the tee's entry, and a half still in a bend does not roll. (A tee
+        passed straight on keeps the usual point: rolling nearer did not help there.)"""
         if self.turns_from_run(bend):
             return self.route.line.project(bend.centre) - bend.diameter / 2.0 \
                 - self.cfg.roll_clearance
         return super().roll_point(bend)
 
     def turns_from_run(self, bend: Bend) -> bool:
-        """The leg's tee is turned into from its run (:class:`LegBend`'s ``from_run``)."""
-        return bend.element in self.from_run and not bend.straight_on
+        """The leg's tee is turned into from its run (:class:`LegBend`'s ``along_run``)."""
+        return bend.element in self.along_run and not bend.straight_on
 
     def needs_steering(self, bend: Bend) -> bool:
         if bend.straight_on:
@@ -250,7 +251,7 @@ class RobotView:
         ctl.set_route(route)
         if leg.bend is not None and leg.bend.branch is not None:
             ctl.branch[0] = np.array(leg.bend.branch, float)
-        ctl.from_run = {0} if leg.bend is not None and leg.bend.from_run else set()
+        ctl.along_run = {0} if leg.bend is not None and leg.bend.along_run else set()
         seen_turning: list[float] = []
         cat = s.catalogue
         ahead_room = max(cat.tee_arm, cat.bend_radius) + ctl.cfg.roll_clearance
