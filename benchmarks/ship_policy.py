@@ -1,13 +1,14 @@
 """Train and ship a sub-policy: the operator's demonstrations, behaviour cloning, PPO, a card.
 
-    python benchmarks/ship_policy.py AGENT demos  [--demos-dir DIR]
+    python benchmarks/ship_policy.py AGENT demos  [--demos-dir DIR] [--noise STD]
     python benchmarks/ship_policy.py AGENT train  [--run DIR] [--timesteps N]
     python benchmarks/ship_policy.py AGENT select [--run DIR] [--episodes 50]
     python benchmarks/ship_policy.py AGENT ship   [--run DIR] [--model ZIP] [--episodes 200]
     python benchmarks/ship_policy.py AGENT card
 
 ``demos`` records the scripted operator's successful episodes (``piratenav demos``) with the
-agent's recipe below; ``train`` clones them into the policy and goes on with PPO, checkpointing
+agent's recipe below (``--noise``: the robot executes the operator's action plus noise while
+the label stays the operator's, DART; see :mod:`piratenav.rl.demos`); ``train`` clones them into the policy and goes on with PPO, checkpointing
 (it resumes a run that has checkpoints); ``select`` evaluates the cloned start and every kept
 checkpoint with the mean action on *selection* seeds (evaluation seed 1) and prints the best;
 ``ship`` evaluates one model on the *test* seeds (evaluation seed 0, never seen by training or
@@ -117,7 +118,10 @@ def cmd_demos(agent: str, args: argparse.Namespace) -> dict[str, Any]:
     r = _recipe(agent)
     t0 = time.monotonic()
     result = record_demos(agent, args.demo_episodes or r["demos"], demos_dir(agent, args),
-                          seed=args.demo_seed, max_attempts=r.get("demo_attempts"), env_overrides=dict(r["env"]))
+                          seed=args.demo_seed, max_attempts=r.get("demo_attempts"),
+                          env_overrides=dict(r["env"]), noise=args.noise,
+                          noise_fraction=args.noise_fraction,
+                          log=lambda line: print(line, file=sys.stderr))
     out = {k: v for k, v in result.items() if k != "episodes"}
     out["recorded"] = len(result["episodes"])
     out["wall_s"] = round(time.monotonic() - t0, 1)
@@ -217,7 +221,8 @@ def cmd_ship(agent: str, args: argparse.Namespace) -> dict[str, Any]:
                   "steps": int(sum(e["steps"] for e in manifest["episodes"])),
                   "operator_success_rate": manifest["operator_success_rate"],
                   "replay_success_rate": manifest["replay_success_rate"],
-                  "seed": manifest["seed"], "env": manifest["env"]},
+                  "seed": manifest["seed"], "env": manifest["env"],
+                  "noise": manifest.get("noise")},
         "timesteps": timesteps,
         "wall_time": float(state.get("wall_time", summary.get("wall_time", 0.0))),
         "machine": summary.get("machine", state.get("machine", "")),
@@ -302,10 +307,14 @@ def card_md(card: dict[str, Any]) -> str:
         "",
     ]
     d = card["demos"]
+    noise = d.get("noise") or {}
+    noisy = (f", the robot executing the operator's action plus Gaussian noise of std "
+             f"{noise['std']:g} on {_pct(noise['fraction'])} of the steps, labelled with the "
+             "operator's own action" if noise.get("std") else "")
     lines.append(
         f"1. The scripted operator's successful episodes, recorded in the task's own observation "
-        f"and action space (`piratenav demos`): {d.get('episodes')} of {d.get('attempts')} tried "
-        f"(operator success {_pct(d.get('operator_success_rate'))}; "
+        f"and action space (`piratenav demos`{noisy}): {d.get('episodes')} of "
+        f"{d.get('attempts')} tried (operator success {_pct(d.get('operator_success_rate'))}; "
         f"{_pct(d.get('replay_success_rate'))} of them also succeed replayed through `env.step`).")
     lines.append(
         f"2. Behaviour cloning of their actions ({card['config']['bc']['epochs']} epochs, "
@@ -334,7 +343,9 @@ def card_md(card: dict[str, Any]) -> str:
     lines += ["", "| parameter | value |", "|---|---|"]
     for k, v in card["flat_config"].items():
         lines.append(f"| `{k}` | `{v}` |")
-    lines += ["", "```", f"python benchmarks/ship_policy.py {agent} demos",
+    lines += ["", "```", f"python benchmarks/ship_policy.py {agent} demos"
+              + (f" --noise {noise['std']:g} --noise-fraction {noise['fraction']:g}"
+                 if noise.get("std") else ""),
               f"python benchmarks/ship_policy.py {agent} train", 
               f"python benchmarks/ship_policy.py {agent} select",
               f"python benchmarks/ship_policy.py {agent} ship",
@@ -370,6 +381,9 @@ def main() -> None:
     parser.add_argument("--demo-episodes", type=int,
                         help="demos: record this many (default: the recipe's)")
     parser.add_argument("--demo-seed", type=int, default=0)
+    from piratenav.cli.rl import add_noise_options
+
+    add_noise_options(parser)
     args = parser.parse_args()
     fn = {"demos": cmd_demos, "train": cmd_train, "select": cmd_select, "ship": cmd_ship,
           "card": cmd_card}[args.command]

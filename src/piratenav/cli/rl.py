@@ -15,6 +15,7 @@ from piratenav.cli.args import (
     assignments,
     int_at_least,
     positive_int,
+    probability,
     print_result,
     seed_int,
 )
@@ -100,7 +101,8 @@ def _cmd_demos(args: argparse.Namespace) -> int:
     env_overrides = assignments(args.set, prefix="env.", command="demos")
     manifest = record_demos(args.agent, args.episodes, args.out, seed=args.seed,
                             env_overrides=env_overrides, max_attempts=args.max_attempts,
-                            log=None if args.json else print)
+                            log=None if args.json else print, noise=args.noise,
+                            noise_fraction=args.noise_fraction)
     n = len(manifest["episodes"])
     print_result(args.json, {k: v for k, v in manifest.items() if k != "episodes"} | {
         "recorded": n, "out": str(args.out)},
@@ -152,6 +154,16 @@ def _add_policy_arguments(p: argparse.ArgumentParser, agents: str) -> None:
                                                "shipped policy)")
 
 
+def add_noise_options(p: argparse.ArgumentParser) -> None:
+    """``--noise`` and ``--noise-fraction``: the demonstrations' executed-action noise (DART)."""
+    p.add_argument("--noise", type=float, default=0.0, metavar="STD",
+                   help="the robot executes the operator's action plus Gaussian noise of this "
+                        "std in normalised action units; the label stays the operator's action "
+                        "(default 0: no noise)")
+    p.add_argument("--noise-fraction", type=probability, default=1.0, metavar="F",
+                   help="share of the env steps that get noise (default 1)")
+
+
 def add_parsers(sub: Any, parser_class: type[argparse.ArgumentParser]) -> None:
     """``train``, ``eval``, ``export`` and ``plot`` (piratenav.rl)."""
     from piratenav.rl.config import AGENTS
@@ -198,6 +210,7 @@ def add_parsers(sub: Any, parser_class: type[argparse.ArgumentParser]) -> None:
                     help="episodes to try at most (default 3 x --episodes + 5)")
     de.add_argument("--set", action="append", metavar="env.KEY=VALUE",
                     help="override an env option (repeatable)")
+    add_noise_options(de)
     de.add_argument("--json", action="store_true", help="last line: one JSON object")
     de.set_defaults(func=_cmd_demos)
 

@@ -11,7 +11,9 @@ the record of the run after each control step:
 * falls (``fell``: a geom out of an open port, or the middle sliding back 0.1 m), a non-finite
   state (``unstable``), jams (``jammed``: the watched progress stalled for ``jam_time``) and the
   time limit (``timeout``);
-* hooks every so many control steps: video frames, or a task's evaluation that ends the run.
+* hooks every so many control steps: video frames, or a task's evaluation that ends the run;
+  ``before_step`` runs once each control step between the writer's ``ctrl`` and the physics
+  (a demonstration recorder adding noise to what the robot executes).
 
 A run ends by :class:`RunStopped` with the reason.
 """
@@ -56,6 +58,8 @@ class EpisodeMonitor:
         #: Physics steps per control step.
         self.substeps = max(1, int(round(self.cfg.control_dt / world.model.opt.timestep)))
         self.hooks: list[tuple[int, Hook]] = []
+        #: Called with the world after ``ctrl`` is written and before the physics steps.
+        self.before_step: FrameCallback | None = None
         if on_frame is not None:
             self.add_hook(on_frame, frame_every)
         self.ticks = 0
@@ -102,6 +106,8 @@ class EpisodeMonitor:
     def step(self) -> None:
         """Step the physics one control step (``ctrl`` as its writer left it), then keep the
         record; raises :class:`RunStopped` when the run ends."""
+        if self.before_step is not None:
+            self.before_step(self.world)
         self.world.step(n=self.substeps)
         self.ticks += 1
         for every, hook in self.hooks:

@@ -25,12 +25,30 @@ manifest reports the share that also succeeds on replay: the honest measure of h
 derived actions reproduce the operator.
 
 A folder holds ``episode-NNNN.npz`` (``obs_<key>`` arrays of the observation, ``actions``,
-``rewards``; every file written atomically) and ``manifest.json`` (the agent, env config, seeds,
+``rewards``, with noise ``executed``; every file written atomically) and ``manifest.json`` (the agent, env config, seeds,
 steps, returns and replay outcome of each episode; rewritten after every episode, so a
 recording stopped early leaves a folder that clones). Episode seeds are training-space seeds
 (:func:`piratenav.rl.envs.train_seed`: env index 63 of session 4095 of run seed ``--seed``, a
 stream only a run's 4096th session would draw), so evaluation never sees a demonstrated
 scenario.
+
+**Noise injection** (DART, Laskey et al. 2017; ``--noise STD``): a clone trained only on the
+operator's own states drifts off them and has no data there. With ``noise`` > 0 the robot
+executes the operator's action plus Gaussian noise of that standard deviation in the policy's
+normalised action units (the action space is [−1, 1]), drawn once per env step and held for its
+ticks, on a share ``noise_fraction`` of the steps: the noise goes through the task's own
+:class:`~piratenav.envs.actions.ActionMap` (:func:`noise_ctrl`) and is added to the operator's
+``ctrl`` (switch components are never perturbed). The recorded label stays the operator's clean
+action for the state the perturbed robot reached — the operator is closed-loop where it matters:
+the approach and the drives stop on the measured tip position, follow-the-leader recomputes the
+joints from the wheels' true positions every tick, the symmetric V follows the measured apex
+angle and the rolls retry from the measured roll; only the clamp, release and posture ramps run
+on time (their setpoints are absolute, so a perturbation there does not accumulate). A servo
+the operator has switched to its velocity actuator (its forced clamp) ignores setpoint noise.
+The episode's ``executed`` actions (the perturbed ones, step by step) are stored beside
+``actions``, the observations' ``previous_action`` is the executed one (what a policy sees of
+its own last step), and replay replays the executed actions. The noise comes from its own
+stream of the episode seed, so a folder is reproducible; the manifest records ``noise``.
 
 The top level (agent ``traverse``, ``piratenav/Traverse-v0``) records differently: one env step
 is one option, and the rules walker's decision at each step
@@ -56,6 +74,8 @@ MANIFEST = "manifest.json"
 #: The demonstrations' seed stream: the last env index of the last resume of run seed S.
 _DEMO_ENV_INDEX = 63
 _DEMO_RESUME = 4095
+#: Mixed into an episode seed for its noise generator, so the noise is a stream of its own.
+_NOISE_STREAM = 0xDA27
 
 
 def demo_seed(seed: int, k: int) -> int:
@@ -106,13 +126,41 @@ def operator_action(action_map: Any, world: Any, dt: float, free: np.ndarray | N
     return np.clip(np.asarray(out, dtype=np.float32), -1.0, 1.0)
 
 
+def noise_ctrl(action_map: Any, world: Any, action: np.ndarray, noise: np.ndarray
+               ) -> np.ndarray:
+    """The change of ``ctrl`` that adding ``noise`` to ``action`` makes through ``action_map``
+    (switch components unperturbed; the world's apex modes left as they were)."""
+    from piratenav.robot import names as N
+
+    eps = np.array(noise, dtype=np.float64)
+    eps[list(action_map.switches)] = 0.0
+    a = np.asarray(action, dtype=np.float64)
+    modes = {j: world.clamp_mode(j) for j in N.APEX_JOINTS}
+    hold = action_map.start_hold(world)
+    out = [action_map.ctrl(x, world, None if hold is None else hold.copy())
+           for x in (np.clip(a + eps, -1.0, 1.0), a)]
+    for j, mode in modes.items():
+        world.set_clamp_mode(j, mode)
+    return out[0] - out[1]
+
+
+def check_noise(noise: float, fraction: float) -> None:
+    """Refuse a negative noise std or a noisy share outside (0, 1]."""
+    if not (np.isfinite(noise) and noise >= 0.0):
+        raise InputError("--noise", f"must be a standard deviation >= 0, got {noise:g}")
+    if not 0.0 < fraction <= 1.0:
+        raise InputError("--noise-fraction", f"must be in (0, 1], got {fraction:g}")
+
+
 @dataclass
 class Recording:
-    """One operator episode as env steps: observations ``obs[t]`` and the actions taken from
-    them; ``rewards[t]`` the task's reward of step t."""
+    """One operator episode as env steps: observations ``obs[t]`` and the operator's actions
+    from them; ``executed[t]`` the action the robot executed (the same without noise);
+    ``rewards[t]`` the task's reward of step t."""
 
     obs: list[dict[str, np.ndarray]] = field(default_factory=list)
     actions: list[np.ndarray] = field(default_factory=list)
+    executed: list[np.ndarray] = field(default_factory=list)
     rewards: list[float] = field(default_factory=list)
     success: bool = False
     ended_by: str = ""
@@ -122,36 +170,65 @@ def _make_run_class() -> type:
     from piratenav.envs.baseline import TASK_ENDED, BaselineRun
 
     class DemoRun(BaselineRun):
-        """A baseline run that records every env step in the task's spaces."""
+        """A baseline run that records every env step in the task's spaces; with ``noise``
+        the robot executes the operator's action plus noise (module doc)."""
 
-        def __init__(self, *args: Any, **kwargs: Any) -> None:
+        def __init__(self, *args: Any, noise: float = 0.0, fraction: float = 1.0,
+                     rng: np.random.Generator | None = None, **kwargs: Any) -> None:
             super().__init__(*args, **kwargs)
             self.recording = Recording()
             self._ticks: list[np.ndarray] = []
+            self._executed: list[np.ndarray] = []
             self._ctl: Any = None
+            self._noise, self._fraction = noise, fraction
+            self._rng = rng or np.random.default_rng()
+            self._eps = np.zeros(self.env.task.action_map.size)
+            self._clean: np.ndarray | None = None
 
         def controller(self, order: list[int]) -> Any:
             ctl = super().controller(order)
             ctl.monitor.hooks.clear()  # one hook does the task's evaluation and the recording
             ctl.monitor.add_hook(self._tick, 1)
+            if self._noise > 0.0:
+                ctl.monitor.before_step = self._perturb
             self._ctl = ctl
             return ctl
 
+        def _perturb(self, world: Any) -> None:
+            amap = self.env.task.action_map
+            if not self._ticks:  # a new env step: its noise
+                noisy = self._rng.random() < self._fraction
+                self._eps = self._rng.normal(0.0, self._noise, amap.size) if noisy \
+                    else np.zeros(amap.size)
+                self._eps[list(amap.switches)] = 0.0
+            a = operator_action(amap, world, self.env.config.control_dt, self._ctl.free)
+            self._clean = world.data.ctrl.copy()
+            world.data.ctrl[:] = self._clean + noise_ctrl(amap, world, a, self._eps)
+
         def _tick(self, world: Any) -> str | None:
             task = self.env.task
+            if self._clean is not None:  # the label is read from the operator's own ctrl
+                world.data.ctrl[:] = self._clean
+                self._clean = None
             self._ticks.append(operator_action(task.action_map, world, self.env.config.control_dt,
                                                self._ctl.free))
+            if self._noise > 0.0:
+                self._executed.append(
+                    np.clip(self._ticks[-1] + self._eps, -1.0, 1.0).astype(np.float32))
             if len(self._ticks) < self._every:
                 return None
             action = task.action_map.step_action(self._ticks)
+            executed = task.action_map.step_action(self._executed) if self._executed else action
             self._ticks.clear()
+            self._executed.clear()
             reading = self.env.sensors.read()
             self.last = task.evaluate(reading)
             self.reward += self.last.reward
             rec = self.recording
             rec.actions.append(action)
+            rec.executed.append(executed)
             rec.rewards.append(float(self.last.reward))
-            task.previous_action = action
+            task.previous_action = executed
             if self.last.terminated:
                 rec.success = bool(self.last.success)
                 return TASK_ENDED
@@ -163,14 +240,19 @@ def _make_run_class() -> type:
     return DemoRun
 
 
-def record_episode(env: Any, seed: int) -> Recording:
-    """Reset ``env`` (unwrapped) with ``seed`` and record its task's scripted baseline."""
+def record_episode(env: Any, seed: int, noise: float = 0.0, noise_fraction: float = 1.0
+                   ) -> Recording:
+    """Reset ``env`` (unwrapped) with ``seed`` and record its task's scripted baseline, the
+    robot executing its actions plus ``noise`` on a share ``noise_fraction`` of the steps."""
     from piratenav.control import RunStopped, ScriptedConfig
     from piratenav.tasks import task_of_env
 
+    check_noise(noise, noise_fraction)
     baseline = task_of_env(env).load("baseline")
     obs, _ = env.reset(seed=seed)
-    run = _make_run_class()(env, ScriptedConfig(jam_time=env.config.max_episode_seconds))
+    run = _make_run_class()(env, ScriptedConfig(jam_time=env.config.max_episode_seconds),
+                            noise=noise, fraction=noise_fraction,
+                            rng=np.random.default_rng([seed, _NOISE_STREAM]))
     run.recording.obs.append(obs)
     try:
         run.recording.ended_by = baseline(run)
@@ -213,6 +295,8 @@ def replay(env: Any, seed: int, actions: np.ndarray) -> bool:
 def _npz(rec: Recording) -> bytes:
     arrays = {f"obs_{k}": np.stack([o[k] for o in rec.obs]) for k in rec.obs[0]}
     arrays["actions"] = np.stack(rec.actions).astype(np.float32)
+    if rec.executed and any(not np.array_equal(a, b) for a, b in zip(rec.actions, rec.executed)):
+        arrays["executed"] = np.stack(rec.executed).astype(np.float32)
     arrays["rewards"] = np.asarray(rec.rewards, dtype=np.float32)
     buf = io.BytesIO()
     np.savez_compressed(buf, **arrays)
@@ -221,9 +305,11 @@ def _npz(rec: Recording) -> bytes:
 
 def record_demos(agent: str, episodes: int, out: str | Path, seed: int = 0,
                  env_overrides: dict[str, Any] | None = None, max_attempts: int | None = None,
-                 log: Callable[[str], None] | None = None) -> dict[str, Any]:
+                 log: Callable[[str], None] | None = None, noise: float = 0.0,
+                 noise_fraction: float = 1.0) -> dict[str, Any]:
     """Record ``episodes`` successful operator episodes of ``agent`` into ``out`` (trying at most
-    ``max_attempts`` seeds, default 3·episodes + 5) and return the manifest."""
+    ``max_attempts`` seeds, default 3·episodes + 5) and return the manifest; ``noise`` and
+    ``noise_fraction``: the executed actions' noise (module doc)."""
     import gymnasium as gym
 
     from piratenav.rl.config import make_config
@@ -231,6 +317,9 @@ def record_demos(agent: str, episodes: int, out: str | Path, seed: int = 0,
 
     config = make_config(agent, {f"env.{k}": v for k, v in (env_overrides or {}).items()})
     top = agent == TOP_LEVEL.agent
+    check_noise(noise, noise_fraction)
+    if top and noise > 0.0:
+        raise InputError("--noise", "the top level's options are discrete: record it without noise")
     out = Path(out)
     if (out / MANIFEST).exists():
         raise InputError("--out", f"{out} already holds demonstrations; choose another --out")
@@ -242,7 +331,8 @@ def record_demos(agent: str, episodes: int, out: str | Path, seed: int = 0,
         while len(rows) < episodes and k < attempts:
             s = demo_seed(seed, k)
             k += 1
-            rec = record_top_episode(env, s) if top else record_episode(env, s)
+            rec = record_top_episode(env, s) if top else \
+                record_episode(env, s, noise, noise_fraction)
             if not rec.success or not rec.actions:
                 if log is not None:
                     log(f"attempt {k}: seed {s} not kept ({rec.ended_by or 'no steps'})")
@@ -250,30 +340,32 @@ def record_demos(agent: str, episodes: int, out: str | Path, seed: int = 0,
             actions = np.stack(rec.actions)
             name = f"episode-{len(rows):04d}.npz"
             atomic_write_bytes(out / name, _npz(rec))
-            ok = True if top else replay(env, s, actions)
+            ok = True if top else replay(env, s, np.stack(rec.executed))
             rows.append({"file": name, "seed": s, "steps": len(actions),
                          "return": round(float(sum(rec.rewards)), 3), "replay_success": ok})
             # after every episode: a recording stopped early keeps a usable folder
-            manifest = demo_manifest(config, seed, k, rows)
+            manifest = demo_manifest(config, seed, k, rows, noise, noise_fraction)
             atomic_write_text(out / MANIFEST, json.dumps(manifest, indent=1) + "\n")
             if log is not None:
                 log(f"episode {len(rows)}/{episodes}: seed {s}, {len(actions)} steps, "
                     f"replay {'succeeds' if ok else 'fails'}")
     finally:
         env.close()
-    manifest = demo_manifest(config, seed, k, rows)
+    manifest = demo_manifest(config, seed, k, rows, noise, noise_fraction)
     atomic_write_text(out / MANIFEST, json.dumps(manifest, indent=1) + "\n")
     return manifest
 
 
-def demo_manifest(config: Any, seed: int, attempts: int, rows: list[dict[str, Any]]
-                  ) -> dict[str, Any]:
+def demo_manifest(config: Any, seed: int, attempts: int, rows: list[dict[str, Any]],
+                  noise: float = 0.0, noise_fraction: float = 1.0) -> dict[str, Any]:
     """The ``manifest.json`` of a recording of ``config``'s agent: ``rows`` (one per kept
-    episode) out of ``attempts`` seeds tried."""
+    episode) out of ``attempts`` seeds tried, with ``noise`` on the executed actions."""
     from piratenav.rl.config import env_config_dict
 
     return {"agent": config.agent, "env_id": config.env_id, "env": dict(config.env),
-            "env_config": env_config_dict(config), "seed": seed, "attempts": attempts,
+            "env_config": env_config_dict(config), "seed": seed,
+            "noise": {"std": float(noise), "fraction": float(noise_fraction)},
+            "attempts": attempts,
             "episodes": rows, "operator_success_rate": round(len(rows) / max(attempts, 1), 4),
             "replay_success_rate": round(float(np.mean([r["replay_success"] for r in rows])), 4)
             if rows else 0.0}
