@@ -8,9 +8,10 @@
 
 ``demos`` records the scripted operator's successful episodes (``piratenav demos``) with the
 agent's recipe below (``--noise``: the robot executes the operator's action plus noise while
-the label stays the operator's, DART; see :mod:`piratenav.rl.demos`); ``train`` clones them into the policy and goes on with PPO, checkpointing
-(it resumes a run that has checkpoints); ``select`` evaluates the cloned start and every kept
-checkpoint with the mean action on *selection* seeds (evaluation seed 1) and prints the best;
+the label stays the operator's, DART; see :mod:`piratenav.rl.demos`); ``train`` clones them
+into the policy and goes on with PPO, checkpointing (it resumes a run that has checkpoints);
+``select`` evaluates the cloned start and every kept checkpoint with the mean action on
+*selection* seeds (evaluation seed 1) and prints the best;
 ``ship`` evaluates one model on the *test* seeds (evaluation seed 0, never seen by training or
 selection), with the mean action and sampled, beside the task baselines of
 ``results/task_baselines.json``, and copies it with ``card.json`` and ``card.md`` into

@@ -61,6 +61,52 @@ def test_demos_recorded_episodes_replay(tmp_path: Path) -> None:
     assert manifest["replay_success_rate"] == 1.0
 
 
+def test_noisy_demos_execute_noise_and_label_the_operators_own_action(tmp_path: Path) -> None:
+    """DART: the robot executes the operator's action plus noise on about half the steps; the
+    labels stay the operator's, the observation's previous action is the executed one, and the
+    same seed records the same folder."""
+    from piratenav.control import ScriptedConfig
+
+    clean = record_demos("clamp-drive", 1, tmp_path / "clean", seed=0, env_overrides=DEMO_ENV)
+    noisy = [record_demos("clamp-drive", 1, tmp_path / name, seed=0, env_overrides=DEMO_ENV,
+                          noise=0.2, noise_fraction=0.5) for name in ("noisy", "again")]
+    assert noisy[0]["noise"] == {"std": 0.2, "fraction": 0.5} and "executed" not in clean
+    assert clean["noise"]["std"] == 0.0
+    (c,), (n,), (m,) = (load_demos(tmp_path / name, "clamp-drive")[1]
+                        for name in ("clean", "noisy", "again"))
+    assert "executed" not in c and sorted(n) == sorted(m)
+    assert all(np.array_equal(n[k], m[k]) for k in n)  # deterministic per seed
+    noise = n["executed"] - n["actions"]
+    perturbed = np.any(noise != 0.0, axis=1)
+    assert 0.3 < perturbed.mean() < 0.7
+    assert 0.1 < float(np.std(noise[perturbed])) < 0.25
+    # previous_action (state 27:39) is what the robot executed
+    np.testing.assert_allclose(n["obs_state"][1:, 27:39], n["executed"][:-1], atol=1e-6)
+    # the robot went elsewhere, yet while the operator only settles its servo targets are
+    # time-scheduled: the labels there are the clean run's, the executed setpoints are not
+    assert not np.array_equal(n["obs_state"][:20], c["obs_state"][:20])
+    setpoints = [k for k, name in enumerate(drive_action_map("12").layout)
+                 if name.endswith("_setpoint")]
+    settle = int(round(ScriptedConfig().settle_time / 0.05))
+    np.testing.assert_array_equal(n["actions"][:settle, setpoints],
+                                  c["actions"][:settle, setpoints])
+    assert perturbed[:settle].any()
+    assert not np.array_equal(n["executed"][:settle, setpoints], c["actions"][:settle, setpoints])
+
+
+def test_demos_noise_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from piratenav.errors import InputError
+
+    assert main(["demos", "clamp-drive", "--episodes", "1", "--out", str(tmp_path / "a"),
+                 "--noise", "-0.1"]) == 2
+    assert "--noise" in capsys.readouterr().err
+    with pytest.raises(InputError, match="--noise-fraction"):
+        record_demos("clamp-drive", 1, tmp_path / "b", noise=0.1, noise_fraction=0.0)
+    with pytest.raises(InputError, match="discrete"):
+        record_demos("traverse", 1, tmp_path / "c", noise=0.1)
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+
+
 class _World:
     """Just what :func:`operator_action` reads: robot limits, ctrl, clamp modes, joints."""
 

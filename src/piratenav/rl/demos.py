@@ -25,12 +25,12 @@ manifest reports the share that also succeeds on replay: the honest measure of h
 derived actions reproduce the operator.
 
 A folder holds ``episode-NNNN.npz`` (``obs_<key>`` arrays of the observation, ``actions``,
-``rewards``, with noise ``executed``; every file written atomically) and ``manifest.json`` (the agent, env config, seeds,
-steps, returns and replay outcome of each episode; rewritten after every episode, so a
-recording stopped early leaves a folder that clones). Episode seeds are training-space seeds
-(:func:`piratenav.rl.envs.train_seed`: env index 63 of session 4095 of run seed ``--seed``, a
-stream only a run's 4096th session would draw), so evaluation never sees a demonstrated
-scenario.
+``rewards``, with noise ``executed``; every file written atomically) and ``manifest.json`` (the
+agent, env config, seeds, noise, steps, returns and replay outcome of each episode; rewritten
+after every episode, so a recording stopped early leaves a folder that clones). Episode seeds
+are training-space seeds (:func:`piratenav.rl.envs.train_seed`: env index 63 of session 4095 of
+run seed ``--seed``, a stream only a run's 4096th session would draw), so evaluation never sees
+a demonstrated scenario.
 
 **Noise injection** (DART, Laskey et al. 2017; ``--noise STD``): a clone trained only on the
 operator's own states drifts off them and has no data there. With ``noise`` > 0 the robot
