@@ -161,3 +161,67 @@ def test_the_shipped_top_level_has_a_card() -> None:
     mean = c["eval"]["learned-top/scripted/mean"]
     assert mean["runs"] >= 50 and mean["rules_same_networks"]["runs"] == mean["runs"]
     assert "learned-top/scripted/sampled" in c["eval"]
+
+
+def test_dagger_labels_the_learners_states_with_the_walkers_decisions(tmp_path: Path) -> None:
+    from stable_baselines3 import PPO
+
+    from piratenav.hierarchy.traverse_env import TraverseEnv, rules_action
+    from piratenav.rl.demos import record_dagger_episode
+
+    path = tmp_path / "top.zip"
+    _untrained_top(path)
+    model = PPO.load(path, device="cpu")
+    rec = record_dagger_episode(TraverseEnv(**SMALL), 5, model)
+    labels, executed = np.stack(rec.actions), np.stack(rec.executed)
+    assert len(rec.obs) == len(labels) == len(executed) == len(rec.rewards) >= 2
+    env = TraverseEnv(**SMALL)  # the same seed and the executed actions: the same states
+    obs, _ = env.reset(seed=5)
+    for seen, label, act in zip(rec.obs, labels, executed):
+        assert np.array_equal(obs["state"], seen["state"])
+        assert np.array_equal(rules_action(env), label)
+        assert np.array_equal(model.predict(obs, deterministic=True)[0], act)  # β = 0
+        obs, *_ = env.step(act)
+    assert not np.array_equal(labels, executed)  # the untrained learner is not the walker
+    again = record_dagger_episode(TraverseEnv(**SMALL), 5, model)
+    assert np.array_equal(np.stack(again.actions), labels)
+    assert np.array_equal(np.stack(again.executed), executed)
+    walker = record_dagger_episode(TraverseEnv(**SMALL), 5, model, beta=1.0)
+    assert np.array_equal(np.stack(walker.executed), np.stack(walker.actions))
+    assert walker.success
+
+
+def test_a_dagger_round_aggregates_the_earlier_demonstrations(demos: Path, tmp_path: Path,
+                                                              capsys: pytest.CaptureFixture[str]
+                                                              ) -> None:
+    from piratenav.rl.demos import load_demos
+
+    path = tmp_path / "top.zip"
+    _untrained_top(path)
+    out = tmp_path / "round-1"
+    args = ["demos", "traverse", "--episodes", "2", "--out", str(out), "--seed", "1",
+            "--dagger-policy", str(path), "--aggregate", str(demos), "--json"]
+    for k, v in SMALL.items():
+        args += ["--set", f"env.{k}={v}"]
+    assert main(args) == 0
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert summary["recorded"] == 3
+    manifest, episodes = load_demos(out, "traverse")
+    walker, _ = load_demos(demos, "traverse")
+    assert [r["round"] for r in manifest["episodes"]] == [0, 1, 1]
+    assert np.array_equal(episodes[0]["actions"], load_demos(demos, "traverse")[1][0]["actions"])
+    assert "executed" in episodes[1] and "executed" not in episodes[0]
+    rounds = manifest["dagger"]["rounds"]
+    assert len(rounds) == 1 and rounds[0]["episodes"] == 2 and rounds[0]["beta"] == 0.0
+    assert rounds[0]["decisions"] == sum(len(e["actions"]) for e in episodes[1:])
+    assert manifest["dagger"]["walker"]["episodes"] == 1
+    assert manifest["operator_success_rate"] == walker["operator_success_rate"]
+    with pytest.raises(InputError, match="^--aggregate: .* other env options"):
+        from piratenav.rl.demos import record_demos
+
+        record_demos("traverse", 1, tmp_path / "r2", dagger_policy=path, aggregate=out)
+    assert main(["demos", "rotate", "--episodes", "1", "--out", str(tmp_path / "r3"),
+                 "--dagger-policy", str(path)]) == 2
+    assert capsys.readouterr().err.strip() == (
+        "piratenav: error: --dagger-policy: DAgger labels with the rules walker: only for "
+        "traverse, not rotate")

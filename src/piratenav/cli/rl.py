@@ -100,8 +100,18 @@ def _cmd_demos(args: argparse.Namespace) -> int:
     env_overrides = assignments(args.set, prefix="env.", command="demos")
     manifest = record_demos(args.agent, args.episodes, args.out, seed=args.seed,
                             env_overrides=env_overrides, max_attempts=args.max_attempts,
-                            log=None if args.json else print)
+                            log=None if args.json else print, dagger_policy=args.dagger_policy,
+                            beta=args.beta, aggregate=args.aggregate)
     n = len(manifest["episodes"])
+    if args.dagger_policy is not None:
+        last = manifest["dagger"]["rounds"][-1]
+        print_result(args.json, {k: v for k, v in manifest.items() if k != "episodes"} | {
+            "recorded": n, "out": str(args.out)},
+                     f"{args.agent}: DAgger round {last['round']}: {last['episodes']} roll-outs "
+                     f"of {args.dagger_policy} ({last['decisions']} decisions labelled by the "
+                     f"walker, the learner reached the target in "
+                     f"{100 * last['learner_success_rate']:.0f}%); {n} episodes in {args.out}")
+        return 0
     print_result(args.json, {k: v for k, v in manifest.items() if k != "episodes"} | {
         "recorded": n, "out": str(args.out)},
                  f"{args.agent}: {n} successful operator episodes of {manifest['attempts']} "
@@ -198,6 +208,14 @@ def add_parsers(sub: Any, parser_class: type[argparse.ArgumentParser]) -> None:
                     help="episodes to try at most (default 3 x --episodes + 5)")
     de.add_argument("--set", action="append", metavar="env.KEY=VALUE",
                     help="override an env option (repeatable)")
+    de.add_argument("--dagger-policy", type=Path, metavar="MODEL.zip",
+                    help="traverse: DAgger, roll out this top level and label the states it "
+                         "visits with the walker's decisions (every episode kept)")
+    de.add_argument("--beta", type=float, default=0.0,
+                    help="DAgger: the share of steps that execute the walker's decision "
+                         "(default 0: the learner's alone)")
+    de.add_argument("--aggregate", type=Path, metavar="DIR",
+                    help="DAgger: copy DIR's episodes (the walker's, earlier rounds) first")
     de.add_argument("--json", action="store_true", help="last line: one JSON object")
     de.set_defaults(func=_cmd_demos)
 

@@ -37,6 +37,15 @@ is one option, and the rules walker's decision at each step
 (:func:`~piratenav.hierarchy.traverse_env.rules_action`, which reads the route) is taken through
 ``env.step`` itself, so the pairs are the observation the policy would see and the walker's
 (option, subgoal) indices; replay is the recording (every kept episode counts as replayed).
+
+DAgger (Ross, Gordon & Bagnell 2011) for the top level (``--dagger-policy MODEL.zip``): the
+env executes the learner's most likely action (or, with probability ``--beta``, the walker's),
+and every observation the learner visits is labelled with the walker's decision in that state
+(:func:`record_dagger_episode`); every episode is kept, reached or not, since its states are
+the ones the learner drifts into. ``--aggregate DIR`` copies an earlier folder's episodes (the
+walker's demonstrations, earlier rounds) first, so ``train --demos`` clones the aggregate; the
+manifest's ``dagger`` entry lists the rounds (policy, β, seed, episodes, decisions, the
+learner's own success on them) and keeps the walker's recording's figures.
 """
 
 from __future__ import annotations
@@ -116,6 +125,9 @@ class Recording:
     rewards: list[float] = field(default_factory=list)
     success: bool = False
     ended_by: str = ""
+    #: The actions the env executed where they differ in kind from ``actions`` (DAgger: the
+    #: learner's, while ``actions`` are the walker's labels); empty otherwise.
+    executed: list[np.ndarray] = field(default_factory=list)
 
 
 def _make_run_class() -> type:
@@ -200,6 +212,31 @@ def record_top_episode(env: Any, seed: int) -> Recording:
             return rec
 
 
+def record_dagger_episode(env: Any, seed: int, model: Any, beta: float = 0.0) -> Recording:
+    """Reset the top level's ``env`` (unwrapped) with ``seed`` and roll out ``model`` (an SB3
+    policy, most likely action); each visited observation is labelled with
+    :func:`~piratenav.hierarchy.traverse_env.rules_action` of that state, and with probability
+    ``beta`` (drawn from ``seed``) the env executes the label instead of the learner's action."""
+    from piratenav.hierarchy.traverse_env import rules_action
+
+    rec = Recording()
+    coin = np.random.default_rng(seed)
+    obs, _ = env.reset(seed=seed)
+    while True:
+        label = rules_action(env)
+        learner, _ = model.predict(obs, deterministic=True)
+        act = label if beta > 0.0 and coin.random() < beta else np.asarray(learner).reshape(-1)
+        rec.obs.append(obs)
+        rec.actions.append(label)
+        rec.executed.append(act)
+        obs, reward, terminated, truncated, info = env.step(act)
+        rec.rewards.append(float(reward))
+        if terminated or truncated:
+            rec.success = bool(info.get("success", False))
+            rec.ended_by = str(info.get("reason", "truncated"))
+            return rec
+
+
 def replay(env: Any, seed: int, actions: np.ndarray) -> bool:
     """Whether ``actions`` through ``env.step`` from ``seed`` succeed."""
     env.reset(seed=seed)
@@ -214,6 +251,8 @@ def _npz(rec: Recording) -> bytes:
     arrays = {f"obs_{k}": np.stack([o[k] for o in rec.obs]) for k in rec.obs[0]}
     arrays["actions"] = np.stack(rec.actions).astype(np.float32)
     arrays["rewards"] = np.asarray(rec.rewards, dtype=np.float32)
+    if rec.executed:
+        arrays["executed"] = np.stack(rec.executed).astype(np.float32)
     buf = io.BytesIO()
     np.savez_compressed(buf, **arrays)
     return buf.getvalue()
@@ -221,9 +260,14 @@ def _npz(rec: Recording) -> bytes:
 
 def record_demos(agent: str, episodes: int, out: str | Path, seed: int = 0,
                  env_overrides: dict[str, Any] | None = None, max_attempts: int | None = None,
-                 log: Callable[[str], None] | None = None) -> dict[str, Any]:
+                 log: Callable[[str], None] | None = None, dagger_policy: str | Path | None = None,
+                 beta: float = 0.0, aggregate: str | Path | None = None) -> dict[str, Any]:
     """Record ``episodes`` successful operator episodes of ``agent`` into ``out`` (trying at most
-    ``max_attempts`` seeds, default 3·episodes + 5) and return the manifest."""
+    ``max_attempts`` seeds, default 3·episodes + 5) and return the manifest. With
+    ``dagger_policy`` (the top level only) ``episodes`` DAgger roll-outs of that model instead,
+    every one kept, after the episodes of the ``aggregate`` folder (see the module doc)."""
+    import time
+
     import gymnasium as gym
 
     from piratenav.rl.config import make_config
@@ -234,36 +278,127 @@ def record_demos(agent: str, episodes: int, out: str | Path, seed: int = 0,
     out = Path(out)
     if (out / MANIFEST).exists():
         raise InputError("--out", f"{out} already holds demonstrations; choose another --out")
-    env = gym.make(config.env_id, **config.env).unwrapped
-    attempts = max_attempts or 3 * episodes + 5
+    model = _dagger_model(agent, dagger_policy, beta, aggregate)
     rows: list[dict[str, Any]] = []
+    earlier: dict[str, Any] | None = None
+    if aggregate is not None:
+        earlier, rows = _copy_episodes(aggregate, agent, config, out)
+    env = gym.make(config.env_id, **config.env).unwrapped
+    attempts = episodes if model is not None else max_attempts or 3 * episodes + 5
+    new: list[dict[str, Any]] = []
+    t0 = time.perf_counter()
     k = 0
+
+    def manifest_now() -> dict[str, Any]:
+        if model is None:
+            return demo_manifest(config, seed, k, rows + new)
+        rnd = {"policy": str(dagger_policy), "beta": beta, "seed": seed, "episodes": len(new),
+               "decisions": int(sum(r["steps"] for r in new)),
+               "learner_success_rate": round(float(np.mean([r["learner_success"] for r in new])),
+                                             4) if new else 0.0,
+               "wall_time": round(time.perf_counter() - t0, 1)}
+        return dagger_manifest(config, earlier, rows, new, rnd)
+
     try:
-        while len(rows) < episodes and k < attempts:
+        while len(new) < episodes and k < attempts:
             s = demo_seed(seed, k)
             k += 1
-            rec = record_top_episode(env, s) if top else record_episode(env, s)
-            if not rec.success or not rec.actions:
+            if model is not None:
+                rec = record_dagger_episode(env, s, model, beta)
+            else:
+                rec = record_top_episode(env, s) if top else record_episode(env, s)
+            if model is None and (not rec.success or not rec.actions):
                 if log is not None:
                     log(f"attempt {k}: seed {s} not kept ({rec.ended_by or 'no steps'})")
                 continue
             actions = np.stack(rec.actions)
-            name = f"episode-{len(rows):04d}.npz"
+            name = f"episode-{len(rows) + len(new):04d}.npz"
             atomic_write_bytes(out / name, _npz(rec))
-            ok = True if top else replay(env, s, actions)
-            rows.append({"file": name, "seed": s, "steps": len(actions),
-                         "return": round(float(sum(rec.rewards)), 3), "replay_success": ok})
+            row: dict[str, Any] = {"file": name, "seed": s, "steps": len(actions),
+                                   "return": round(float(sum(rec.rewards)), 3)}
+            if model is not None:
+                executed = np.stack(rec.executed).astype(int)
+                row |= {"replay_success": True, "learner_success": rec.success,
+                        "ended_by": rec.ended_by, "agreement": round(float(np.mean(
+                            np.all(executed == actions.astype(int), axis=1))), 4)}
+                msg = (f"roll-out {len(new) + 1}/{episodes}: seed {s}, {len(actions)} steps, "
+                       f"learner {rec.ended_by}, agrees with the walker in "
+                       f"{100 * row['agreement']:.0f}%")
+            else:
+                row["replay_success"] = ok = True if top else replay(env, s, actions)
+                msg = (f"episode {len(new) + 1}/{episodes}: seed {s}, {len(actions)} steps, "
+                       f"replay {'succeeds' if ok else 'fails'}")
+            new.append(row)
             # after every episode: a recording stopped early keeps a usable folder
-            manifest = demo_manifest(config, seed, k, rows)
-            atomic_write_text(out / MANIFEST, json.dumps(manifest, indent=1) + "\n")
+            atomic_write_text(out / MANIFEST, json.dumps(manifest_now(), indent=1) + "\n")
             if log is not None:
-                log(f"episode {len(rows)}/{episodes}: seed {s}, {len(actions)} steps, "
-                    f"replay {'succeeds' if ok else 'fails'}")
+                log(msg)
     finally:
         env.close()
-    manifest = demo_manifest(config, seed, k, rows)
+    manifest = manifest_now()
     atomic_write_text(out / MANIFEST, json.dumps(manifest, indent=1) + "\n")
     return manifest
+
+
+def _dagger_model(agent: str, policy: str | Path | None, beta: float,
+                  aggregate: str | Path | None) -> Any:
+    """The learner of a DAgger recording (None without ``policy``); bad flags are
+    :class:`InputError`."""
+    from piratenav.tasks import TOP_LEVEL
+
+    if policy is None:
+        if aggregate is not None or beta != 0.0:
+            raise InputError("--dagger-policy", "--aggregate and --beta belong to a DAgger "
+                                                "recording; give --dagger-policy MODEL.zip")
+        return None
+    if agent != TOP_LEVEL.agent:
+        raise InputError("--dagger-policy", f"DAgger labels with the rules walker: only for "
+                                            f"{TOP_LEVEL.agent}, not {agent}")
+    if not 0.0 <= beta <= 1.0:
+        raise InputError("--beta", f"must be within [0, 1], got {beta}")
+    if not Path(policy).is_file():
+        raise InputError("--dagger-policy", f"{policy} is not a model file")
+    from stable_baselines3 import PPO
+
+    return PPO.load(str(policy), device="cpu")
+
+
+def _copy_episodes(folder: str | Path, agent: str, config: Any, out: Path
+                   ) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """Copy the episodes of ``folder`` into ``out`` (numbered from 0); its manifest and the
+    copied rows."""
+    from piratenav.rl.config import env_config_dict
+
+    manifest = _read_manifest(folder, agent, "--aggregate")
+    if manifest.get("env_config") != json.loads(json.dumps(env_config_dict(config))):
+        raise InputError("--aggregate", f"{folder} was recorded with other env options "
+                                        f"({manifest.get('env')}); give the same --set")
+    rows = []
+    for i, row in enumerate(manifest["episodes"]):
+        name = f"episode-{i:04d}.npz"
+        atomic_write_bytes(out / name, (Path(folder) / row["file"]).read_bytes())
+        rows.append({**row, "file": name, "round": row.get("round", 0)})
+    return manifest, rows
+
+
+def dagger_manifest(config: Any, earlier: dict[str, Any] | None, rows: list[dict[str, Any]],
+                    new: list[dict[str, Any]], rnd: dict[str, Any]) -> dict[str, Any]:
+    """The manifest of a DAgger round ``rnd`` (its ``new`` rows) after the copied ``rows`` of
+    ``earlier``: the walker's recording's seed, attempts and success rate, and the rounds."""
+    prior = (earlier or {}).get("dagger", {})
+    walker = prior.get("walker") or ({
+        "seed": earlier["seed"], "attempts": earlier["attempts"],
+        "episodes": len(earlier["episodes"]),
+        "decisions": int(sum(r["steps"] for r in earlier["episodes"])),
+        "operator_success_rate": earlier["operator_success_rate"]} if earlier else None)
+    rounds = [*prior.get("rounds", []), {"round": len(prior.get("rounds", [])) + 1, **rnd}]
+    for row in new:
+        row["round"] = rounds[-1]["round"]
+    base = demo_manifest(config, walker["seed"] if walker else rnd["seed"],
+                         walker["attempts"] if walker else 0, rows + new)
+    if walker:
+        base["operator_success_rate"] = walker["operator_success_rate"]
+    return base | {"dagger": {"walker": walker, "rounds": rounds}}
 
 
 def demo_manifest(config: Any, seed: int, attempts: int, rows: list[dict[str, Any]]
@@ -283,6 +418,17 @@ def load_demos(folder: str | Path, agent: str, field: str = "--demos"
                ) -> tuple[dict[str, Any], list[dict[str, np.ndarray]]]:
     """(manifest, episodes) of a demonstrations folder for ``agent``; each episode a dict of
     ``obs_*``, ``actions`` and ``rewards`` arrays. Problems are :class:`InputError` on ``field``."""
+    manifest = _read_manifest(folder, agent, field)
+    episodes = []
+    for row in manifest["episodes"]:
+        with np.load(Path(folder) / row["file"]) as data:
+            episodes.append({k: data[k] for k in data.files})
+    return manifest, episodes
+
+
+def _read_manifest(folder: str | Path, agent: str, field: str) -> dict[str, Any]:
+    """The manifest of a demonstrations folder of ``agent`` with episodes; else an
+    :class:`InputError` on ``field``."""
     path = Path(folder) / MANIFEST
     if not path.exists():
         raise InputError(field, f"{folder} holds no {MANIFEST} (record one with piratenav demos)")
@@ -294,8 +440,4 @@ def load_demos(folder: str | Path, agent: str, field: str = "--demos"
         raise InputError(field, f"{folder} holds {manifest.get('agent')} demonstrations, not {agent}")
     if not manifest.get("episodes"):
         raise InputError(field, f"{folder} holds no episodes")
-    episodes = []
-    for row in manifest["episodes"]:
-        with np.load(Path(folder) / row["file"]) as data:
-            episodes.append({k: data[k] for k in data.files})
-    return manifest, episodes
+    return manifest
