@@ -54,6 +54,7 @@ CONFIGS: dict[str, tuple[str, str, bool, bool]] = {
     "learned-top/learned/fallback/mean": ("learned", "learned", True, True),
 }
 SCENARIO = {"segments": 5, "p_tee": 0.5, "p_transversal": 1.0}
+DEFAULT_OUT = ROOT / "results" / "traverse.json"
 
 
 def failure_site(result: Any, network: Any) -> str | None:
@@ -216,7 +217,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--networks", type=int, default=50)
     ap.add_argument("--first-seed", type=int, default=20_000)
-    ap.add_argument("--out", type=Path, default=ROOT / "results" / "traverse.json")
+    ap.add_argument("--out", type=Path, default=DEFAULT_OUT)
     ap.add_argument("--markdown-only", action="store_true")
     ap.add_argument("--clamp-sweep", action="store_true",
                     help="only (re)measure the clamping range sweep into the JSON")
@@ -245,7 +246,9 @@ def main(argv: list[str] | None = None) -> int:
     commands = data.setdefault("commands", [data["command"]] if data.get("command") else [])
     command = ("MUJOCO_GL=egl .venv/bin/python benchmarks/traverse_table.py "
                f"--networks {args.networks} --first-seed {args.first_seed}"
-               + ("" if configs == list(CONFIGS) else f" --configs {','.join(configs)}"))
+               + ("" if configs == list(CONFIGS) else f" --configs {','.join(configs)}")
+               + (f" --top-policy {args.top_policy}" if args.top_policy else "")
+               + (f" --out {args.out}" if args.out != DEFAULT_OUT else ""))
     if command not in commands:
         commands.append(command)
     for i in range(args.networks):
