@@ -75,12 +75,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--train-command", required=True)
     ap.add_argument("--demos-note", default="", help="a sentence on how the demonstrations "
                                                       "were made, for the card")
+    ap.add_argument("--dagger-log", type=Path, help="the dagger.json of "
+                                                    "benchmarks/dagger_traverse.py when --run "
+                                                    "cloned a DAgger aggregate")
+    ap.add_argument("--dagger-note", default="", help="a sentence on the DAgger rounds (e.g. "
+                                                      "their scores), for the card")
     args = ap.parse_args(argv)
 
     config = json.loads((args.run / "config.json").read_text())
     summary = json.loads((args.run / "summary.json").read_text())
     demos = Path(config["train"]["demos"])
     manifest = json.loads((demos / "manifest.json").read_text())
+    walker_rows = [r for r in manifest["episodes"] if not r.get("round")]
     SHIP.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(args.run / "model.zip", SHIP / "model.zip")
     from piratenav.rl.config import RunConfig
@@ -92,11 +98,12 @@ def main(argv: list[str] | None = None) -> int:
         "wall_time": summary["wall_time"], "machine": summary["machine"],
         "seed": config["train"]["seed"], "bc": summary.get("bc"),
         "training": summary.get("training"),
-        "demos": {"command": args.demos_command, "episodes": len(manifest["episodes"]),
+        "demos": {"command": args.demos_command, "episodes": len(walker_rows),
                   "attempts": manifest["attempts"],
                   "walker_success_rate": manifest["operator_success_rate"],
-                  "decisions": int(sum(r["steps"] for r in manifest["episodes"])),
+                  "decisions": int(sum(r["steps"] for r in walker_rows)),
                   "env": manifest["env"], "note": args.demos_note},
+        "dagger": dagger_entry(manifest, args.dagger_log, args.dagger_note),
         "agreement_on_demos": agreement(SHIP / "model.zip", demos),
         "command": args.train_command, "eval": table_rows(args.table),
     }
@@ -105,6 +112,41 @@ def main(argv: list[str] | None = None) -> int:
     print(json.dumps({k: card[k] for k in ("timesteps", "wall_time", "bc",
                                            "agreement_on_demos")}))
     return 0
+
+
+def dagger_entry(manifest: dict[str, Any], log: Path | None, note: str) -> dict[str, Any] | None:
+    """The DAgger rounds behind the aggregate ``manifest`` (None: the walker's demonstrations
+    alone): per round the learner, its roll-outs, their decisions, the learner's own success on
+    them, the commands and wall times (from ``log``, dagger_traverse.py's ``dagger.json``)."""
+    if "dagger" not in manifest:
+        return None
+    rounds = [dict(r) for r in manifest["dagger"]["rounds"]]
+    if log is not None:
+        for r, entry in zip(rounds, json.loads(log.read_text())["rounds"]):
+            r |= {k: entry[k] for k in ("commands", "learner_reasons", "clone_wall_time")}
+    return {"rounds": rounds, "episodes": len(manifest["episodes"]),
+            "decisions": int(sum(r["steps"] for r in manifest["episodes"])), "note": note}
+
+
+def _dagger_lines(dg: dict[str, Any] | None) -> list[str]:
+    if dg is None:
+        return []
+    n = len(dg["rounds"])
+    lines = [f"* DAgger (Ross, Gordon & Bagnell 2011), {n} rounds: each rolls the current clone "
+             "out (its most likely action) on fresh training-side 5-segment networks, labels "
+             "every state it visits with the walker's decision in that state, adds them to "
+             "everything before and clones the aggregate again (same settings as below). "
+             f"Aggregate: {dg['episodes']} episodes, {dg['decisions']} decisions. "
+             f"{dg.get('note', '')}".rstrip()]
+    for r in dg["rounds"]:
+        wall = f"{r['wall_time']:.0f} s roll-outs" + (
+            f", {r['clone_wall_time']:.0f} s clone" if "clone_wall_time" in r else "")
+        cmds = " && ".join(f"`{c}`" for c in r.get("commands", []))
+        lines.append(f"  * round {r['round']} (β = {r['beta']:g}, `--seed {r['seed']}`): "
+                     f"{r['episodes']} roll-outs, {r['decisions']} decisions; the learner "
+                     f"reached the target in {r['learner_success_rate']:.0%} of them; {wall}"
+                     + (f": {cmds}" if cmds else ""))
+    return lines
 
 
 def _row(name: str, r: dict[str, Any]) -> str:
@@ -150,13 +192,15 @@ def card_md(card: dict[str, Any]) -> str:
         f"  5-segment episodes ({d['decisions']} decisions; the walker reached the target in",
         f"  {d['walker_success_rate']:.0%} of {d['attempts']} episodes tried, only the",
         f"  successful ones kept): `{d['command']}`. {d.get('note', '')}",
+        *_dagger_lines(card.get("dagger")),
         f"* {trained} ({c['bc']['epochs']} epochs, batch {c['bc']['batch_size']}, Adam "
         f"{c['bc']['learning_rate']:g}; last epoch: negative log-likelihood "
         f"{(card['bc'] or {}).get('nll', float('nan')):.3f} per decision).",
         f"* Wall time {card['wall_time']:.0f} s on {card['machine']} (shared with other jobs).",
         f"* Policy model {model}, SB3 PPO `MultiInputPolicy` on the MultiDiscrete([5, 8])",
         "  action (one categorical per component).",
-        f"* On its own demonstrations the most likely action is the walker's option in "
+        f"* On its own {'aggregate' if card.get('dagger') else 'demonstrations'} the most "
+        f"likely action is the walker's option in "
         f"{a['option']:.1%} of {a['decisions']} decisions, option and subgoal in "
         f"{a['option_and_subgoal']:.1%}.",
         "",

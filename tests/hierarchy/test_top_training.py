@@ -167,12 +167,12 @@ def test_dagger_labels_the_learners_states_with_the_walkers_decisions(tmp_path: 
     from stable_baselines3 import PPO
 
     from piratenav.hierarchy.traverse_env import TraverseEnv, rules_action
-    from piratenav.rl.demos import record_dagger_episode
+    from piratenav.rl.demos import record_top_episode
 
     path = tmp_path / "top.zip"
     _untrained_top(path)
     model = PPO.load(path, device="cpu")
-    rec = record_dagger_episode(TraverseEnv(**SMALL), 5, model)
+    rec = record_top_episode(TraverseEnv(**SMALL), 5, model)
     labels, executed = np.stack(rec.actions), np.stack(rec.executed)
     assert len(rec.obs) == len(labels) == len(executed) == len(rec.rewards) >= 2
     env = TraverseEnv(**SMALL)  # the same seed and the executed actions: the same states
@@ -183,10 +183,10 @@ def test_dagger_labels_the_learners_states_with_the_walkers_decisions(tmp_path: 
         assert np.array_equal(model.predict(obs, deterministic=True)[0], act)  # β = 0
         obs, *_ = env.step(act)
     assert not np.array_equal(labels, executed)  # the untrained learner is not the walker
-    again = record_dagger_episode(TraverseEnv(**SMALL), 5, model)
+    again = record_top_episode(TraverseEnv(**SMALL), 5, model)
     assert np.array_equal(np.stack(again.actions), labels)
     assert np.array_equal(np.stack(again.executed), executed)
-    walker = record_dagger_episode(TraverseEnv(**SMALL), 5, model, beta=1.0)
+    walker = record_top_episode(TraverseEnv(**SMALL), 5, model, beta=1.0)
     assert np.array_equal(np.stack(walker.executed), np.stack(walker.actions))
     assert walker.success
 

@@ -41,10 +41,10 @@ is one option, and the rules walker's decision at each step
 DAgger (Ross, Gordon & Bagnell 2011) for the top level (``--dagger-policy MODEL.zip``): the
 env executes the learner's most likely action (or, with probability ``--beta``, the walker's),
 and every observation the learner visits is labelled with the walker's decision in that state
-(:func:`record_dagger_episode`); every episode is kept, reached or not, since its states are
-the ones the learner drifts into. ``--aggregate DIR`` copies an earlier folder's episodes (the
-walker's demonstrations, earlier rounds) first, so ``train --demos`` clones the aggregate; the
-manifest's ``dagger`` entry lists the rounds (policy, β, seed, episodes, decisions, the
+(:func:`record_top_episode` with a model); every episode is kept, reached or not, since its
+states are the ones the learner drifts into. ``--aggregate DIR`` copies an earlier folder's
+episodes (the walker's demonstrations, earlier rounds) first, so ``train --demos`` clones the
+aggregate; the manifest's ``dagger`` entry lists the rounds (policy, β, seed, episodes, decisions, the
 learner's own success on them) and keeps the walker's recording's figures.
 """
 
@@ -193,43 +193,27 @@ def record_episode(env: Any, seed: int) -> Recording:
     return rec
 
 
-def record_top_episode(env: Any, seed: int) -> Recording:
-    """Reset the top level's ``env`` (unwrapped) with ``seed`` and step it with the rules
-    walker's decisions until the episode ends."""
-    from piratenav.hierarchy.traverse_env import rules_action
-
-    rec = Recording()
-    obs, _ = env.reset(seed=seed)
-    while True:
-        action = rules_action(env)
-        rec.obs.append(obs)
-        rec.actions.append(action)
-        obs, reward, terminated, truncated, info = env.step(action)
-        rec.rewards.append(float(reward))
-        if terminated or truncated:
-            rec.success = bool(info.get("success", False))
-            rec.ended_by = str(info.get("reason", "truncated"))
-            return rec
-
-
-def record_dagger_episode(env: Any, seed: int, model: Any, beta: float = 0.0) -> Recording:
-    """Reset the top level's ``env`` (unwrapped) with ``seed`` and roll out ``model`` (an SB3
-    policy, most likely action); each visited observation is labelled with
-    :func:`~piratenav.hierarchy.traverse_env.rules_action` of that state, and with probability
-    ``beta`` (drawn from ``seed``) the env executes the label instead of the learner's action."""
+def record_top_episode(env: Any, seed: int, model: Any = None, beta: float = 0.0) -> Recording:
+    """Reset the top level's ``env`` (unwrapped) with ``seed`` and step it until the episode
+    ends with the rules walker's decisions (:func:`~piratenav.hierarchy.traverse_env.
+    rules_action`), or, given ``model`` (an SB3 policy: DAgger), with the learner's most likely
+    action, each visited observation labelled with the walker's decision in that state, and
+    with probability ``beta`` (drawn from ``seed``) the label executed instead (``executed``:
+    what the env ran)."""
     from piratenav.hierarchy.traverse_env import rules_action
 
     rec = Recording()
     coin = np.random.default_rng(seed)
     obs, _ = env.reset(seed=seed)
     while True:
-        label = rules_action(env)
-        learner, _ = model.predict(obs, deterministic=True)
-        act = label if beta > 0.0 and coin.random() < beta else np.asarray(learner).reshape(-1)
+        action = label = rules_action(env)
+        if model is not None:
+            if not (beta > 0.0 and coin.random() < beta):
+                action = np.asarray(model.predict(obs, deterministic=True)[0]).reshape(-1)
+            rec.executed.append(action)
         rec.obs.append(obs)
         rec.actions.append(label)
-        rec.executed.append(act)
-        obs, reward, terminated, truncated, info = env.step(act)
+        obs, reward, terminated, truncated, info = env.step(action)
         rec.rewards.append(float(reward))
         if terminated or truncated:
             rec.success = bool(info.get("success", False))
@@ -303,10 +287,7 @@ def record_demos(agent: str, episodes: int, out: str | Path, seed: int = 0,
         while len(new) < episodes and k < attempts:
             s = demo_seed(seed, k)
             k += 1
-            if model is not None:
-                rec = record_dagger_episode(env, s, model, beta)
-            else:
-                rec = record_top_episode(env, s) if top else record_episode(env, s)
+            rec = record_top_episode(env, s, model, beta) if top else record_episode(env, s)
             if model is None and (not rec.success or not rec.actions):
                 if log is not None:
                     log(f"attempt {k}: seed {s} not kept ({rec.ended_by or 'no steps'})")
