@@ -132,7 +132,8 @@ def _dagger_lines(dg: dict[str, Any] | None) -> list[str]:
     if dg is None:
         return []
     n = len(dg["rounds"])
-    lines = [f"* DAgger (Ross, Gordon & Bagnell 2011), {n} round{'s' if n != 1 else ''}: each rolls the current clone "
+    rounds = f"{n} round{'s' if n != 1 else ''}"
+    lines = [f"* DAgger (Ross, Gordon & Bagnell 2011), {rounds}: each rolls the current clone "
              "out (its most likely action) on fresh training-side 5-segment networks, labels "
              "every state it visits with the walker's decision in that state, adds them to "
              "everything before and clones the aggregate again (same settings as below). "
