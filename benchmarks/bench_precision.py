@@ -29,15 +29,6 @@ from typing import Any
 import piratenav.rl.train  # noqa: F401  (first: it sets OMP_WAIT_POLICY before torch loads)
 
 
-def _model(config: Any, venv: Any) -> Any:
-    from piratenav.rl.policies import policy_spec
-    from piratenav.rl.train import algorithm_class, hyperparameters
-
-    policy, kwargs = policy_spec(config.policy, config.ppo.log_std_init)
-    return algorithm_class(config)(policy, venv, policy_kwargs=kwargs, seed=config.train.seed,
-                                   device="cpu", **hyperparameters(config))
-
-
 def _update(model: Any, buffer: Any, seed: int, threads: int) -> tuple[float, list[Any]]:
     """One PPO update of ``model`` on a copy of ``buffer`` (minibatch order from ``seed``);
     its wall time and the gradients of its first minibatch."""
@@ -71,14 +62,14 @@ def compare(agent: str, model_name: str | None, seed: int, overrides: dict[str, 
 
     from piratenav.rl.config import make_config
     from piratenav.rl.envs import make_train_vec_env
-    from piratenav.rl.train import update_threads
+    from piratenav.rl.train import new_model, update_threads
 
     over = {"train.seed": seed, **overrides, **({"policy.model": model_name} if model_name else {})}
     exact_cfg = make_config(agent, {**over, "policy.cnn_precision": "float32"})
     fast_cfg = make_config(agent, {**over, "policy.cnn_precision": "bfloat16"})
     venv = make_train_vec_env(exact_cfg.env_id, exact_cfg.env, exact_cfg.train.n_envs, seed, 0)
     try:
-        exact, fast = _model(exact_cfg, venv), _model(fast_cfg, venv)
+        exact, fast = new_model(exact_cfg, venv), new_model(fast_cfg, venv)
         fast.policy.load_state_dict(exact.policy.state_dict())
         before = copy.deepcopy(exact.policy)
 

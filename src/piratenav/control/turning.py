@@ -86,23 +86,23 @@ class TurningController(RollingController):
         d = self.wheel_pos(2) - self.wheel_pos(0)
         return float(np.dot(d, bend.t_in)) >= math.cos(tolerance) * float(np.linalg.norm(d))
 
-    def _approach_stop(self, bend: Bend) -> Callable[[], bool]:
-        """When the approach to a follow-the-leader turn may stop. The tip stops before the
-        path's arc; but a turn from a tee's run with a bend just behind (the back V still in
-        it cannot hold the robot against the lead of the front, in a wide pipe) drives on,
-        clamped, until the back half is out of the bend or the front V's apex wheel (on the
-        inner wall, the opening's side) is ``wheel_radius`` + 5 mm before the opening."""
-        cfg = self.cfg
-        a_stop = cfg.exit_offset - cfg.turn_radius - 0.01
-        tc = self.turn_coords
+    def _approach_stop(self, bend: Bend, tip_a: Callable[[], float], a_stop: float
+                       ) -> Callable[[], bool]:
+        """When the approach to a follow-the-leader turn may stop: the tip's ``tip_a`` past
+        ``a_stop``, before the path's arc; but a turn from a tee's run with a bend just behind
+        (the back V still in it cannot hold the robot against the lead of the front, in a wide
+        pipe) drives on, clamped, until the back half is out of the bend or the front V's apex
+        wheel (on the inner wall, the opening's side) is ``wheel_radius`` + 5 mm before the
+        opening."""
         if not self.turns_from_run(bend):
-            return lambda: tc(bend, self.tip())[0] >= a_stop
+            return lambda: tip_a() >= a_stop
         a_apex = -bend.diameter / 2.0 - self.robot.wheel_radius - 0.005
 
         def stop() -> bool:
-            if tc(bend, self.tip())[0] < a_stop:
+            if tip_a() < a_stop:
                 return False
-            return self.back_in_line(bend) or tc(bend, self.wheel_pos(4))[0] >= a_apex
+            return (self.back_in_line(bend)
+                    or self.turn_coords(bend, self.wheel_pos(4))[0] >= a_apex)
         return stop
 
     def steer(self, bend: Bend) -> None:
@@ -120,7 +120,7 @@ class TurningController(RollingController):
             return
         a_stop = cfg.exit_offset - cfg.turn_radius - 0.01
         tip_a = lambda: self.turn_coords(bend, self.tip())[0]  # noqa: E731
-        stop = self._approach_stop(bend)
+        stop = self._approach_stop(bend, tip_a, a_stop)
         self._move(f"approach {bend.kind} {bend.element}")
         self.watch(tip_a)
         while not stop():

@@ -111,6 +111,17 @@ def hyperparameters(config: RunConfig) -> dict[str, Any]:
             "max_grad_norm": p.max_grad_norm, "target_kl": p.target_kl}
 
 
+def new_model(config: RunConfig, venv: Any, verbose: int = 0) -> OnPolicyAlgorithm:
+    """A fresh model of ``config`` on ``venv``: its algorithm, policy model
+    (:func:`~piratenav.rl.policies.policy_spec`), hyperparameters, seed and device."""
+    from piratenav.rl.policies import policy_spec
+
+    policy, policy_kwargs = policy_spec(config.policy, config.ppo.log_std_init)
+    return algorithm_class(config)(policy, venv, policy_kwargs=policy_kwargs,
+                                   seed=config.train.seed, device=config.train.device,
+                                   verbose=verbose, **hyperparameters(config))
+
+
 def update_threads(config: RunConfig) -> int:
     """Torch threads of the PPO update: ``train.update_threads``, or (0) one per env worker —
     the workers idle while the learner updates — at most the machine's cores."""
@@ -328,7 +339,6 @@ def train(config: RunConfig | None, run_dir: str | Path, resume: bool = False,
     from stable_baselines3.common.vec_env import VecNormalize
 
     from piratenav.rl.envs import MAX_RESUMES, make_train_vec_env
-    from piratenav.rl.policies import policy_spec
 
     t0 = time.monotonic()
     run_dir = Path(run_dir)
@@ -375,15 +385,13 @@ def train(config: RunConfig | None, run_dir: str | Path, resume: bool = False,
             venv.training = True
         else:
             venv = VecNormalize(venv, norm_obs=False, norm_reward=True, gamma=config.ppo.gamma)
-    algo = algorithm_class(config)
-    policy, policy_kwargs = policy_spec(config.policy, config.ppo.log_std_init)
     if ckpt is not None:
-        model = algo.load(str(ckpt / "model.zip"), env=venv, device=config.train.device,
-                          custom_objects=hyperparameters(config))
+        model = algorithm_class(config).load(str(ckpt / "model.zip"), env=venv,
+                                             device=config.train.device,
+                                             custom_objects=hyperparameters(config))
         model.num_timesteps = int(state["timesteps"])
     else:
-        model = algo(policy, venv, policy_kwargs=policy_kwargs, seed=config.train.seed,
-                     device=config.train.device, verbose=verbose, **hyperparameters(config))
+        model = new_model(config, venv, verbose)
         if config.train.init_from or config.train.demos:
             from piratenav.rl.curriculum import warm_start
 

@@ -8,7 +8,7 @@ start of a trial — a fresh one, a clone, a crash retry, a resumed run — rest
 Ray hands it (:func:`ray.tune.get_checkpoint`): a clone its donor's, a retry its own last one.
 
 It builds on the trainer's public pieces (``algorithm_class``, ``hyperparameters``,
-``save_checkpoint``, ``latest_checkpoint``, ``make_train_vec_env``, ``policy_spec``) instead of
+``save_checkpoint``, ``latest_checkpoint``, ``make_train_vec_env``, ``new_model``) instead of
 calling :func:`piratenav.rl.train.train`: PBT needs one iteration at a time with the env kept
 alive in between, and a restore that applies *new* hyperparameters to someone else's weights
 (:func:`build_model`).
@@ -69,8 +69,7 @@ def build_model(config: RunConfig, session: int = 0, checkpoint: Path | None = N
     from stable_baselines3.common.vec_env import VecNormalize
 
     from piratenav.rl.envs import make_train_vec_env
-    from piratenav.rl.policies import policy_spec
-    from piratenav.rl.train import algorithm_class, hyperparameters, latest_checkpoint
+    from piratenav.rl.train import algorithm_class, hyperparameters, latest_checkpoint, new_model
 
     torch.set_num_threads(config.train.torch_threads or max(1, os.cpu_count() or 1))
     found = latest_checkpoint(checkpoint) if checkpoint is not None else None
@@ -96,9 +95,7 @@ def build_model(config: RunConfig, session: int = 0, checkpoint: Path | None = N
             model.num_timesteps = int(state["timesteps"])
             model.set_random_seed(config.train.seed * 4099 + session)
         else:
-            policy, policy_kwargs = policy_spec(config.policy, config.ppo.log_std_init)
-            model = algo(policy, venv, policy_kwargs=policy_kwargs, seed=config.train.seed,
-                         device=config.train.device, verbose=0, **hyperparameters(config))
+            model = new_model(config, venv)
     except BaseException:
         venv.close()
         raise
