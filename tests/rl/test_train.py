@@ -358,3 +358,15 @@ def test_lstm_sequences_in_one_call_match_sb3_contribs_step_loop() -> None:
         torch.testing.assert_close(ours, ref)
         torch.testing.assert_close(h, rh)
         torch.testing.assert_close(c, rc)
+
+
+def test_bench_vec_env_prints_both_layouts(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    flags = [f"--set={k}={json.dumps(v)}" for k, v in TINY.items() if k.startswith("env.")]
+    out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_vec_env.py"),
+                          "--steps", "5", "--warmup", "2", *flags], capture_output=True,
+                         text=True, timeout=600, check=True, cwd=tmp_path)
+    result = json.loads(out.stdout.strip().splitlines()[-1])
+    assert result["envs"] == 2 and result["subprocesses"] > 0 and result["in_process_last"] > 0
