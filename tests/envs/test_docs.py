@@ -9,7 +9,7 @@ import pytest
 
 import piratenav.envs
 from piratenav.envs import ENVS
-from piratenav.envs.enter_turn import GOAL_FIELDS
+from piratenav.envs.enter_turn import GOAL_FIELDS, MAP_STATE_FIELDS
 
 README = Path(piratenav.envs.__file__).with_name("README.md").read_text()
 DOCSTRING = piratenav.envs.__doc__ or ""
@@ -20,7 +20,7 @@ def all_fields():
         task = cls.task_type(cls.config_type())
         for f in task.state_fields() + task.goal_fields():
             yield env_id, f
-    for f in GOAL_FIELDS.values():
+    for f in list(GOAL_FIELDS.values()) + MAP_STATE_FIELDS:
         yield "piratenav/EnterTurn-v0", f
 
 

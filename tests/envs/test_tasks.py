@@ -63,6 +63,37 @@ def test_enter_turn_option_right_and_wrong_target(tee_world) -> None:
         assert ev.reward == pytest.approx(sum(ev.terms.values()))
 
 
+def test_enter_turn_map_state_places_the_robot_in_the_turn(tee_world) -> None:
+    """The map state says where the robot is in the turn: on the target (the front tip past the
+    junction along the outlet, the rear still before it along the incoming axis), the junction
+    ahead-and-sideways in the front section's frame, the outlet axis the front's own heading."""
+    from piratenav.envs.enter_turn import MAP_STATE_FIELDS, section_frame
+
+    world, sensors = tee_world
+    net = world.network
+    bend = first_bend(net)
+    task = EnterTurnTask(EnterTurnConfig(goal="binary", map_state=True))
+    goal = task.goal_for(net, bend, goal="right")
+    path = turn_path(net, bend, goal.port)
+    apply_start(world, PathStart(bend, goal.port, 0.5 * math.pi * path.radius + 0.1, path.radius))
+    task.attach(world, sensors, goal)
+    reading = sensors.read()
+    obs = task.observe(reading)
+    assert task.observation_space.contains(obs)
+    n = sum(f.size for f in MAP_STATE_FIELDS)
+    assert n == 25 and obs["state"].shape[0] == 44 + n
+    m = obs["state"][-n:]
+    offset, axis_in, axis_out, coords = m[:3], m[3:6], m[6:9], m[9:].reshape(8, 2)
+    frame = section_frame(reading.module_quats[-1])
+    assert frame @ offset == pytest.approx(goal.junction - task.front(), abs=1e-5)
+    assert np.linalg.norm(axis_in) == pytest.approx(1.0, abs=1e-5)
+    assert axis_out[0] > 0.9  # the front section points along the outlet
+    assert coords[-1, 1] > 0.1  # front tip past the junction along the outlet
+    assert coords[0, 0] < -0.05  # rear tip still before it along the incoming axis
+    assert np.all(np.diff(coords[1:4, 0]) > 0)  # back wheels ordered along the incoming axis
+    assert coords[6, 1] > 0.0  # wheel 5 in the outlet
+
+
 def test_enter_turn_goal_none_accepts_either_outlet(tee_world) -> None:
     world, sensors = tee_world
     net = world.network

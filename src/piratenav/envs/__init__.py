@@ -29,6 +29,10 @@ field                   size  bounds       unit    meaning
 ``clamp_distances``     2     [0, 0.5]     m       ‖p0 − p2‖, ‖p3 − p5‖ (§4.2; every task)
 ``roll``                1     [−π, π]      rad     θ of the front about the pipe axis (Rotate)
 ``roll_back``           1     [−π, π]      rad     roll of the back half (Rotate)
+``bend_offset``         3     [−2, 2]      m       junction − front tip, front frame (EnterTurn map)
+``bend_in_axis``        3     [−1, 1]      1       incoming axis, front frame (EnterTurn map)
+``bend_out_axis``       3     [−1, 1]      1       target outlet axis, front frame (EnterTurn map)
+``turn_coordinates``    16    [−2, 2]      m       parts' coordinates along in/out (EnterTurn map)
 ======================= ===== ============ ======= ========================================
 
 ``goal`` fields: EnterTurn ``goal_binary`` (1, rad, ±π/2), ``goal_binary_index`` (1, 1 or 2),

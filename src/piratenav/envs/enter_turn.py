@@ -27,6 +27,14 @@ outlet past the bend and clamped (:func:`~piratenav.envs.common.clamped_halves`)
 ``thesis`` — the front tip reaches the target. Under both a wrong target is the thesis's (the
 front tip reaches another outlet's target) and ends the episode.
 
+Map state (``map_state``, beyond the thesis): what a robot that carries a map of the network and
+knows its pose (odometry) can say of the bend ahead, appended to ``state``
+(:data:`MAP_STATE_FIELDS`): the junction centre relative to the front tip, the incoming pipe's
+axis and the target outlet's axis, all three in the front section's frame, and, for the rear
+tip, the six wheels and the front tip, their coordinates along the incoming axis and along the
+target's axis measured from the junction — where each part of the robot is in the turn. The
+thesis's observation (camera, joints, goal) leaves that to the image.
+
 Curriculum (§4.3.4, ``curriculum``; all on the static horizontal tee unless ``static`` says
 otherwise): ``facing`` — the robot starts inside the tee, bent into the goal outlet (front tip
 just past the turn's arc, apex wheels on the inner wall); ``between`` — straight, front tip 3 cm
@@ -103,6 +111,39 @@ GOAL_FIELDS: dict[str, StateField] = {
 }
 
 
+#: Bound of the map state's lengths (m); values are clipped.
+MAP_BOUND = 2.0
+MAP_STATE_FIELDS: list[StateField] = [
+    StateField("bend_offset", 3, -MAP_BOUND, MAP_BOUND, "m",
+               "junction centre − front tip, front section's frame (map + odometry)"),
+    StateField("bend_in_axis", 3, -1.0, 1.0, "1", "incoming pipe axis, front section's frame"),
+    StateField("bend_out_axis", 3, -1.0, 1.0, "1", "target outlet's axis, front section's frame"),
+    StateField("turn_coordinates", 16, -MAP_BOUND, MAP_BOUND, "m",
+               "(p − junction)·in and (p − junction)·out of the rear tip, wheels 0–5, front tip"),
+]
+
+
+def section_frame(quat: np.ndarray) -> np.ndarray:
+    """Rotation matrix (columns: the section's axes in the world frame) of a unit quaternion
+    (w, x, y, z)."""
+    w, x, y, z = (float(v) for v in quat)
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def map_state(junction_centre: np.ndarray, axis_in: np.ndarray, axis_out: np.ndarray,
+              front_quat: np.ndarray, points: np.ndarray, front_tip: np.ndarray) -> np.ndarray:
+    """The 25 values of :data:`MAP_STATE_FIELDS`; ``points``: rear tip, wheels 0–5, front tip
+    (world, m)."""
+    to_front = section_frame(front_quat).T
+    rel = np.asarray(points, float) - junction_centre
+    return np.concatenate([to_front @ (junction_centre - front_tip), to_front @ axis_in,
+                           to_front @ axis_out,
+                           np.stack([rel @ axis_in, rel @ axis_out], axis=1).ravel()])
+
+
 class EnterTurnConfig(DriveConfig):
     """EnterTurn options (defaults: §4.3, §5.3, §5.3.3)."""
 
@@ -112,6 +153,8 @@ class EnterTurnConfig(DriveConfig):
     #: §5.3.3/§6.6.1: transversal tees in later experiments; longitudinal selectable.
     tee_orientation: Literal["transversal", "longitudinal", "random"] = "transversal"
     curriculum: Curriculum = "none"
+    #: Append the map state (module doc, :data:`MAP_STATE_FIELDS`) to ``state``.
+    map_state: bool = False
     #: A static configuration of fig. 5.4 (a preset name) instead of random networks (§5.3.3).
     static: str | None = None
     lead_in: int = Field(default=4, ge=4, le=20)
@@ -157,6 +200,8 @@ class TurnGoal:
     axes: tuple[np.ndarray, ...] = ()
     radius: float = 0.05
     mouths: tuple[np.ndarray, ...] = ()
+    junction: np.ndarray | None = None
+    axis_in: np.ndarray | None = None
 
     def inside(self, points: np.ndarray) -> tuple[bool, bool]:
         """(right, wrong): every one of ``points`` lies in the target's outlet pipe past the
@@ -202,7 +247,7 @@ def turn_goal(network: PipeNetwork, bend: int, goal: Goal | None = None, port: i
                     binary_label(network, bend, port), direction_of(e.ports[port].dir), any_outlet,
                     tuple(e.ports[p].dir for p in order),
                     min(e.ports[p].diameter for p in ports) / 2.0,
-                    tuple(e.ports[p].pos for p in order))
+                    tuple(e.ports[p].pos for p in order), j, travel_in(network, bend))
 
 
 class EnterTurnTask(DriveTask[EnterTurnConfig, TurnGoal]):
@@ -217,6 +262,20 @@ class EnterTurnTask(DriveTask[EnterTurnConfig, TurnGoal]):
         c = self.config
         return turn_goal(network, bend, goal, port, c.effective_target_distance,
                          any_outlet=c.goal == "none")
+
+    def extra_state_fields(self) -> list[StateField]:
+        extra = MAP_STATE_FIELDS if self.config.map_state else []
+        return super().extra_state_fields() + list(extra)
+
+    def extra_state(self, reading: SensorReading) -> list[np.ndarray]:
+        out = super().extra_state(reading)
+        if self.config.map_state:
+            g = self.goal
+            assert g is not None and g.junction is not None and g.axis_in is not None
+            points = np.vstack([self.rear()[None], reading.wheel_positions, self.front()[None]])
+            out.append(map_state(g.junction, g.axis_in, g.axes[0], reading.module_quats[-1],
+                                 points, self.front()))
+        return out
 
     def goal_fields(self) -> list[StateField]:
         v = self.config.goal
