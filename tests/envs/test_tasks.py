@@ -216,3 +216,30 @@ def test_drive_action_maps(tee_world) -> None:
     assert rotate_action_map("5+1").layout[0] == "bend_1_velocity"
     with pytest.raises(ValueError):
         drive_action_map("9").ctrl(np.zeros(12), world)
+
+
+def test_hidden_previous_action_is_zeros_in_env_and_demonstrations() -> None:
+    """``observe_previous_action=false`` zeros the state's previous-action entries (shape kept),
+    and cloning zeroes them in recorded demonstrations the same way."""
+    from piratenav.envs.base import field_slice
+    from piratenav.rl.bc import hide_previous_action
+    from piratenav.rl.config import make_config as run_config
+
+    from tests.envs.helpers import CLAMP, make
+
+    seen, hidden = make(CLAMP), make(CLAMP, observe_previous_action=False)
+    a = np.full(seen.action_space.shape, 0.5, np.float32)
+    for env in (seen, hidden):
+        env.reset(seed=5)
+    s_seen, s_hidden = seen.step(a)[0]["state"], hidden.step(a)[0]["state"]
+    cut = field_slice(seen.task.state_fields(), "previous_action")
+    assert np.allclose(s_seen[cut], 0.5) and np.all(s_hidden[cut] == 0.0)
+    mask = np.ones(s_seen.shape, bool)
+    mask[cut] = False
+    assert np.allclose(s_seen[mask], s_hidden[mask], atol=1e-6)
+    obs = {"state": np.stack([s_seen, s_seen])}
+    hide_previous_action(obs, run_config("clamp-drive", {"env.observe_previous_action": False}))
+    assert np.all(obs["state"][:, cut] == 0.0) and np.allclose(obs["state"][:, mask], s_seen[mask])
+    kept = {"state": np.stack([s_seen])}
+    hide_previous_action(kept, run_config("clamp-drive"))
+    assert np.array_equal(kept["state"][0], s_seen)

@@ -115,6 +115,16 @@ WHEEL_FIELDS = [
 ]
 
 
+def field_slice(fields: list[StateField], name: str) -> slice:
+    """Where field ``name`` lies in a state made of ``fields``."""
+    start = 0
+    for f in fields:
+        if f.name == name:
+            return slice(start, start + f.size)
+        start += f.size
+    raise KeyError(name)
+
+
 def box_of(fields: list[StateField]) -> spaces.Box:
     low = np.concatenate([np.full(f.size, f.low) for f in fields]).astype(np.float32)
     high = np.concatenate([np.full(f.size, f.high) for f in fields]).astype(np.float32)
@@ -212,7 +222,9 @@ class Task(ABC, Generic[CfgT, GoalT]):
     def observe(self, reading: SensorReading) -> dict[str, np.ndarray]:
         """The observation of ``reading`` (values clipped to the declared bounds)."""
         image = reading.image if reading.image is not None else np.zeros(IMAGE_SHAPE, np.uint8)
-        state = np.concatenate(common_state(reading, self.previous_action)
+        previous = (self.previous_action if self.config.observe_previous_action
+                    else np.zeros_like(self.previous_action))
+        state = np.concatenate(common_state(reading, previous)
                                + self.extra_state(reading)).astype(np.float32)
         obs = {"image": np.ascontiguousarray(image, dtype=np.uint8),
                "state": _clip(state, self._state_box)}

@@ -96,6 +96,11 @@ class EnvConfig(FrozenModel):
     #: ``held`` only: a V is clamped when its apex wheel spans the pipe to within this (m) of
     #: the wall-to-wall distance of the wheel centres (see :func:`~piratenav.envs.common.clamp_limit`).
     clamp_tolerance: float = Field(default=0.005, ge=0.0, le=0.03)
+    #: False: the state's ``previous_action`` entries are zeros (the shape stays). A policy
+    #: cloned from demonstrations that sees its previous action can learn to repeat it — the
+    #: "copycat" shortcut of causal confusion in imitation (de Haan et al. 2019): it stalls
+    #: where the operator paused.
+    observe_previous_action: bool = True
 
     @field_validator("*", mode="before")
     @classmethod

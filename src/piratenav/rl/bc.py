@@ -12,6 +12,10 @@ With reward normalisation (``train.normalize_reward``) the value head learns nor
 the run's running return statistics are first fed the demonstrations' rewards exactly as
 VecNormalize would see them, then the rewards are normalised with them. Everything is drawn from
 ``train.seed``: the same demonstrations and seed give the same weights.
+
+A run whose env hides the previous action (``env.observe_previous_action=false``) clones
+demonstrations recorded with it seen: their ``previous_action`` entries are zeroed first, as the
+env would give them (the previous action changes nothing but the observation).
 """
 
 from __future__ import annotations
@@ -64,6 +68,20 @@ def _same_actions(manifest: dict[str, Any], config: RunConfig) -> None:
                                         f"{theirs[key]}, this run has {mine[key]}")
 
 
+def hide_previous_action(obs: dict[str, np.ndarray], config: RunConfig) -> None:
+    """Zero the ``previous_action`` entries of demonstration states in place where ``config``'s
+    env does not observe them."""
+    if config.env.get("observe_previous_action", True) or "state" not in obs:
+        return
+    from piratenav.envs.base import field_slice, make_config
+    from piratenav.tasks import agent_task
+
+    row = agent_task(config.agent)
+    task = row.load("task")(make_config(row.load("config"), **dict(config.env)))
+    obs["state"] = obs["state"].copy()
+    obs["state"][:, field_slice(task.state_fields(), "previous_action")] = 0.0
+
+
 def pretrain(model: Any, venv: Any, config: RunConfig) -> dict[str, float]:
     """Clone ``config.train.demos`` into ``model.policy`` (see the module doc); returns the
     last epoch's mean negative log-likelihood and value loss."""
@@ -84,6 +102,7 @@ def pretrain(model: Any, venv: Any, config: RunConfig) -> dict[str, float]:
         raise InputError("--demos", f"demonstrations of another observation or action space "
                                     f"(actions {act}, this run's {policy.action_space.shape})")
     obs = {k: np.concatenate([e[f"obs_{k}"] for e in episodes]) for k in keys}
+    hide_previous_action(obs, config)
     actions = np.concatenate([e["actions"] for e in episodes]).astype(np.float32)
     rewards = _normalised_rewards(episodes, venv, config.ppo.gamma)
     returns = np.concatenate([discounted_returns(r, config.ppo.gamma) for r in rewards])
