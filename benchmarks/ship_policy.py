@@ -53,12 +53,14 @@ RECIPES: dict[str, dict[str, Any]] = {
     # and a fine-tuned policy learns to rely on it (its mean action then stalls)
     "clamp-drive": {"env": {"randomize": True, "action_space": "12-signed"}, "demos": 100,
                     "overrides": dict(_FINE_TUNE)},
+    # a narrow noise (std 0.1) and no entropy bonus: with std 0.37 the sampled robot mostly
+    # failed, and PPO improved the noisy policy while its mean action got worse
     "back-turn": {"env": {"randomize": True, "action_space": "12-signed"}, "demos": 100,
-                  "overrides": dict(_FINE_TUNE)},
+                  "overrides": {**_FINE_TUNE, "ppo.log_std_init": -2.3, "ppo.ent_coef": 0.0}},
     # ``6+2+2``: the only rotate action space that replays the operator's clamp-swap-roll moves
     "rotate": {"env": {"randomize": True, "success_halves": "both", "action_space": "6+2+2"},
                "demos": 100,
-               "overrides": dict(_FINE_TUNE)},
+               "overrides": {**_FINE_TUNE, "ppo.log_std_init": -2.3, "ppo.ent_coef": 0.0}},
     # the operator's controls replay only with a servo-held clamp joint and all six wheels
     "enter-turn": {"env": {"randomize": True, "action_space": "12", "forced_clamp": False,
                            "tee_orientation": "random"},
