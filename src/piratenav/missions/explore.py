@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import heapq
 from dataclasses import dataclass, field
-from typing import Callable, Protocol
+from typing import Callable, Generator, Protocol
 
 import numpy as np
 
@@ -31,7 +31,7 @@ from piratenav.missions.mapping import (
     hit_points,
 )
 
-__all__ = ["ExploreOutcome", "FrontierExplorer", "View"]
+__all__ = ["Chooser", "Decisions", "ExploreOutcome", "FrontierExplorer", "View"]
 
 #: Decide on a junction once its centre is this close ahead of the camera (m): nearer, every
 #: opening fills enough pixels.
@@ -75,6 +75,15 @@ class ExploreOutcome:
     recoveries: int
     legs: int
     log: list[str] = field(default_factory=list)
+
+
+#: Picks the outlet at a mapped junction, arrived through the entry port (None: stop).
+Chooser = Callable[[MapNode, Dir], "Dir | None"]
+
+
+#: :meth:`FrontierExplorer.decisions`: yields (node, entry), is sent the outlet, returns the
+#: outcome.
+Decisions = Generator[tuple[MapNode, Dir], "Dir | None", ExploreOutcome]
 
 
 class FrontierExplorer:
@@ -130,6 +139,38 @@ class FrontierExplorer:
             out.append(p)
         return out
 
+    def options(self, node: MapNode, entry: Dir) -> list[Dir]:
+        """The outlets a chooser may pick at ``node`` arrived through ``entry``."""
+        return self._options(node, entry)
+
+    def frontier_distance(self, node: MapNode, entry: Dir, port: Dir) -> float | None:
+        """Length of the shortest way on the map that leaves ``node`` by ``port`` and ends at a
+        junction with an unexplored outlet (0: ``port`` is unexplored; None: none that way)."""
+        if node.ports.get(port, 0) is None:
+            return 0.0
+        nxt = self.map.edge_from(node, port)
+        if nxt is None:
+            return None
+        queue = [(float(np.linalg.norm(nxt[0].position - node.position)), 0, nxt[0].id, nxt[1])]
+        tie = 0
+        done: set[tuple[int, Dir]] = set()
+        while queue:
+            cost, _, nid, ent = heapq.heappop(queue)
+            if (nid, ent) in done:
+                continue
+            done.add((nid, ent))
+            n = self.map.nodes[nid]
+            opts = self._options(n, ent)
+            if any(n.ports[p] is None for p in opts):
+                return cost
+            for p in opts:
+                far = self.map.edge_from(n, p)
+                assert far is not None
+                tie += 1
+                heapq.heappush(queue, (cost + float(np.linalg.norm(far[0].position - n.position)),
+                                       tie, far[0].id, far[1]))
+        return None
+
     def choose(self, node: MapNode, entry: Dir) -> Dir | None:
         """The outlet to take at ``node`` (None: nothing left to explore that can be reached)."""
         first = [p for p in self._options(node, entry) if node.ports[p] is None]
@@ -180,8 +221,23 @@ class FrontierExplorer:
                 return reason, None
         return "stuck", None
 
-    def run(self) -> ExploreOutcome:
-        """Explore until every opening is mapped, the robot is stuck or time is up."""
+    def run(self, chooser: Chooser | None = None) -> ExploreOutcome:
+        """Explore until every opening is mapped, the robot is stuck or time is up; ``chooser``
+        picks the outlet at each mapped junction (default: :meth:`choose`, the frontier)."""
+        choose = chooser or self.choose
+        steps = self.decisions()
+        try:
+            node, entry = next(steps)
+            while True:
+                node, entry = steps.send(choose(node, entry))
+        except StopIteration as done:
+            return done.value  # type: ignore[no-any-return]
+
+    def decisions(self) -> Decisions:
+        """The exploration loop as a generator: it yields ``(node, entry)`` at every mapped
+        junction that is not the last one, is sent the outlet to take there (None: stop,
+        nothing reachable left) and returns the :class:`ExploreOutcome` (the step-able form
+        :meth:`run` and the learned top level's environment share, §4.5)."""
         view = self.view
         origin, travel = view.start()
         self.start = node = self.map.add_node("end", origin, [travel])
@@ -204,7 +260,7 @@ class FrontierExplorer:
             if self.map.complete:
                 return ExploreOutcome(self.map, "explored", self.recoveries, legs, log)
             entry = _neg(leaving)
-            out = self.choose(node, entry)
+            out = yield node, entry
             if out is None:
                 return ExploreOutcome(self.map, "nothing reachable left", self.recoveries, legs,
                                       log)

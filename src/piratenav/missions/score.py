@@ -4,23 +4,27 @@ reads the network, the explorer never does).
 :func:`true_map` is the network's junction graph in the map file's terms; :func:`map_errors`
 lists how a robot's map differs from it (a node missing or of the wrong kind, farther than the
 tolerance, an extra node, a different adjacency); :func:`run_explore` runs the frontier
-explorer in a simulation and reports what §5.1.4 measures.
+explorer (or the learned or a random chooser, :data:`TOPS`) in a simulation and reports what
+§5.1.4 measures.
 """
 
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from piratenav.errors import InputError
+from piratenav.missions.choice import policy_slot_chooser, random_slot_chooser, run_with_slots
 from piratenav.missions.explore import FrontierExplorer
 from piratenav.missions.mapping import Catalogue
 from piratenav.missions.robot_view import Simulation
 from piratenav.pipes.network import PipeNetwork
 
-__all__ = ["ExploreResult", "map_errors", "run_explore", "true_map"]
+__all__ = ["TOPS", "ExploreResult", "map_errors", "run_explore", "true_map"]
 
 
 def _node_position(net: PipeNetwork, index: int) -> np.ndarray:
@@ -112,16 +116,34 @@ class ExploreResult:
                 "map_correct": not self.map_errors, "wall_time": round(self.wall_time, 1)}
 
 
+#: The top levels :func:`run_explore` explores with (§4.5): the frontier explorer, the learned
+#: chooser of ``piratenav/Explore-v0`` and a uniformly random chooser (chance).
+TOPS = ("frontier", "learned", "random")
+
+
 def run_explore(network: PipeNetwork, *, seed: int = 0, max_sim_time: float = 600.0,
                 catalogue: Catalogue | None = None, drift: float = 0.0,
-                on_frame: Any = None, frame_every: int = 4) -> tuple[ExploreResult, Any]:
-    """Explore ``network`` from its start port with the frontier explorer; ``seed`` draws the
-    start roll (and the drift). Returns the result and the robot's map (a
-    :class:`~piratenav.missions.mapping.TopoMap`)."""
+                on_frame: Any = None, frame_every: int = 4, top: str = "frontier",
+                policy: str | Path | None = None) -> tuple[ExploreResult, Any]:
+    """Explore ``network`` from its start port with the ``top`` level of :data:`TOPS`
+    (``learned``: the policy at ``policy``, default the shipped one; ``random``: seeded by
+    ``seed``); ``seed`` draws the start roll (and the drift). Returns the result and the robot's
+    map (a :class:`~piratenav.missions.mapping.TopoMap`)."""
+    if top not in TOPS:
+        raise InputError("--top", f"unknown top level {top!r}; allowed: {', '.join(TOPS)}")
+    chooser = None
+    if top == "learned":
+        from piratenav.missions.explore_env import require_explore_policy
+
+        chooser = policy_slot_chooser(policy if policy is not None else require_explore_policy())
+    elif top == "random":
+        chooser = random_slot_chooser(seed)
     t0 = time.perf_counter()
     sim = Simulation(network, seed=seed, max_sim_time=max_sim_time, catalogue=catalogue,
                      drift=drift, on_frame=on_frame, frame_every=frame_every)
-    outcome = FrontierExplorer(sim.view()).run()
+    explorer = FrontierExplorer(sim.view())
+    outcome = (explorer.run() if chooser is None
+               else run_with_slots(explorer, chooser, max_sim_time))
     visited = sorted(set(sim.visited))
     found = outcome.map.to_dict()
     result = ExploreResult(
