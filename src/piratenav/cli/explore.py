@@ -1,5 +1,6 @@
 """``piratenav explore NETWORK.json``: explore a closed network the robot has never seen and
-map it (the frontier explorer of :mod:`piratenav.missions`)."""
+map it (the frontier explorer of :mod:`piratenav.missions`, or with ``--top learned`` the
+shipped ``piratenav/Explore-v0`` policy choosing the outlets, §4.5; ``--top random``: chance)."""
 
 from __future__ import annotations
 
@@ -19,9 +20,17 @@ def _cmd_explore(args: argparse.Namespace) -> int:
         raise InputError("--max-sim-time", f"must be positive, got {args.max_sim_time}")
     if args.drift < 0:
         raise InputError("--drift", f"must be >= 0, got {args.drift}")
+    if args.policy is not None and args.top != "learned":
+        raise InputError("--policy", "needs --top learned")
+    if args.policy is not None and not args.policy.is_file():
+        raise InputError("--policy", f"no such file: {args.policy}")
+    if args.top == "learned" and args.policy is None:
+        from piratenav.missions.explore_env import require_explore_policy
+
+        require_explore_policy()  # before loading anything: one line when none ships
     net = PipeNetwork.load(args.network)
     result, topo = run_explore(net, seed=args.seed, max_sim_time=args.max_sim_time,
-                               drift=args.drift)
+                               drift=args.drift, top=args.top, policy=args.policy)
     if args.map is not None:
         topo.save(args.map)
     if args.png is not None:
@@ -45,8 +54,11 @@ def add_parsers(sub: Any, parser_class: type[argparse.ArgumentParser]) -> None:
     """``explore``."""
     p = sub.add_parser("explore", help="explore and map a closed network from its start port")
     p.add_argument("network", type=Path)
-    p.add_argument("--top", choices=("frontier",), default="frontier",
-                   help="the top level that decides where to go")
+    p.add_argument("--top", choices=("frontier", "learned", "random"), default="frontier",
+                   help="the top level that picks the outlet at a junction: the frontier "
+                        "explorer, the shipped learned policy (piratenav/Explore-v0) or chance")
+    p.add_argument("--policy", type=Path,
+                   help="with --top learned: a policy zip instead of the shipped one")
     p.add_argument("--max-sim-time", type=float, default=600.0, help="simulated seconds")
     p.add_argument("--seed", type=int, default=0, help="start roll")
     p.add_argument("--drift", type=float, default=0.0,

@@ -1,0 +1,211 @@
+"""Train, and ship with a card, the learned exploration top level (§4.5, ``piratenav/Explore-v0``).
+
+``train``: SB3 PPO (``MlpPolicy``, 32-32 tanh) on one ``Explore-v0`` env (training networks
+from seed 100000, never the evaluation networks 1000-1029), a checkpoint (``OUT/model.zip``,
+``OUT/state.json``) after every episode, stopped after ``--max-wall`` seconds of training in
+all (a second call resumes from the checkpoint until the budget is spent).
+``card``: copies ``OUT/model.zip`` to ``src/piratenav/policies/explore/`` and writes
+``card.json`` and ``card.md`` there from the training state and the ``explore_table.py``
+results of the frontier, learned and random top levels on the same networks.
+
+Usage:
+  PYTHONPATH=src python benchmarks/ship_explore.py train --out runs/explore --max-wall 2100
+  PYTHONPATH=src python benchmarks/explore_table.py --top learned --policy runs/explore/model.zip --out results/explore_learned
+  PYTHONPATH=src python benchmarks/explore_table.py --top random --out results/explore_random
+  PYTHONPATH=src python benchmarks/ship_explore.py card --out runs/explore \\
+      --results results/explore results/explore_learned results/explore_random
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import shutil
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+SHIP = ROOT / "src" / "piratenav" / "policies" / "explore"
+
+#: PPO settings: few decisions per episode (one per two-outlet junction) and a slow simulator
+#: leave a few hundred decisions in the budget, so small rollouts and a short horizon.
+PPO_KWARGS: dict[str, Any] = {"n_steps": 32, "batch_size": 16, "n_epochs": 10,
+                              "learning_rate": 1e-3, "gamma": 0.95, "gae_lambda": 0.95,
+                              "clip_range": 0.2, "ent_coef": 0.0}
+NET_ARCH = [32, 32]
+#: Training episodes end at this many simulated seconds (evaluation: explore_table's 400).
+TRAIN_MAX_SIM_TIME = 300.0
+
+
+def _machine() -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}"
+
+
+def train(args: argparse.Namespace) -> None:
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from piratenav.missions.explore_env import ExploreEnv
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    state_path = out / "state.json"
+    state: dict[str, Any] = (json.loads(state_path.read_text()) if state_path.is_file() else
+                             {"timesteps": 0, "wall_time": 0.0, "episodes": [], "calls": []})
+    if state["wall_time"] >= args.max_wall:
+        print(f"budget spent: {state['wall_time']:.0f} s >= {args.max_wall} s", flush=True)
+        return
+    env = ExploreEnv(max_sim_time=TRAIN_MAX_SIM_TIME)
+    # a resumed call draws other networks: the env's seed moves on with the episodes
+    env.reset(seed=args.seed + len(state["episodes"]))
+    if (out / "model.zip").is_file():
+        model = PPO.load(str(out / "model.zip"), env=env, device="cpu")
+    else:
+        model = PPO("MlpPolicy", env, seed=args.seed, device="cpu", verbose=0,
+                    policy_kwargs={"net_arch": NET_ARCH}, **PPO_KWARGS)
+    t0 = time.perf_counter()
+    wall0 = float(state["wall_time"])
+    start_steps = int(model.num_timesteps)
+    ep = {"reward": 0.0, "decisions": 0}
+
+    def save() -> None:
+        model.save(str(out / "model.zip"))
+        state["timesteps"] = int(model.num_timesteps)
+        state["wall_time"] = round(wall0 + time.perf_counter() - t0, 1)
+        state_path.write_text(json.dumps(state, indent=1))
+
+    class Checkpoint(BaseCallback):
+        def _on_step(self) -> bool:
+            info = self.locals["infos"][0]
+            ep["reward"] += float(self.locals["rewards"][0])
+            ep["decisions"] += 1
+            if self.locals["dones"][0]:
+                state["episodes"].append({
+                    "network_seed": info["network_seed"], "reason": info.get("reason"),
+                    "explored_percent": round(info["explored_percent"], 2),
+                    "sim_time": round(info["sim_time"], 2), "decisions": ep["decisions"],
+                    "return": round(ep["reward"], 4), "timesteps": int(self.num_timesteps)})
+                print(json.dumps(state["episodes"][-1]), flush=True)
+                ep.update(reward=0.0, decisions=0)
+                save()
+            return wall0 + time.perf_counter() - t0 < args.max_wall
+
+    # the first reset of learn() is not the one above: keep the env's seeded stream
+    model.learn(total_timesteps=args.timesteps, callback=Checkpoint(),
+                reset_num_timesteps=False, progress_bar=False)
+    save()
+    state["calls"].append({"command": " ".join(["python", *sys.argv]),
+                           "timesteps": int(model.num_timesteps) - start_steps,
+                           "wall_time": round(time.perf_counter() - t0, 1)})
+    state.update(ppo=PPO_KWARGS, net_arch=NET_ARCH, train_max_sim_time=TRAIN_MAX_SIM_TIME,
+                 seed=args.seed, machine=_machine())
+    state_path.write_text(json.dumps(state, indent=1))
+    print(f"{state['timesteps']} decisions, {len(state['episodes'])} episodes, "
+          f"{state['wall_time']} s of training in all", flush=True)
+
+
+def _summary(path: str) -> dict[str, Any]:
+    data = json.loads(Path(f"{path}.json").read_text())
+    return {"file": f"{path}.md", **data["summary"]}
+
+
+def card(args: argparse.Namespace) -> None:
+    out = Path(args.out)
+    state = json.loads((out / "state.json").read_text())
+    SHIP.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(out / "model.zip", SHIP / "model.zip")
+    results = [_summary(p) for p in args.results]
+    eps = state["episodes"]
+    k = min(10, len(eps) // 2) or 1
+
+    def mean(rows: list[dict[str, Any]], key: str) -> float:
+        return round(float(np.mean([r[key] for r in rows])), 2) if rows else float("nan")
+
+    training = {"first": {"episodes": k, "explored_percent": mean(eps[:k], "explored_percent"),
+                          "sim_time": mean(eps[:k], "sim_time"), "return": mean(eps[:k], "return")},
+                "last": {"episodes": k, "explored_percent": mean(eps[-k:], "explored_percent"),
+                         "sim_time": mean(eps[-k:], "sim_time"), "return": mean(eps[-k:], "return")}}
+    data = {"agent": "explore", "env_id": "piratenav/Explore-v0", "algorithm": "PPO",
+            "policy": "MlpPolicy", "net_arch": state.get("net_arch"), "ppo": state.get("ppo"),
+            "timesteps": state["timesteps"], "episodes": len(eps),
+            "wall_time": state["wall_time"], "machine": state.get("machine"),
+            "seed": state.get("seed"), "train_max_sim_time": state.get("train_max_sim_time"),
+            "training_networks": "fresh closed networks, seeds drawn from [100000, 1100000)",
+            "train_commands": [c["command"] for c in state["calls"]],
+            "training": training, "evaluation": results,
+            "card_command": " ".join(["python", *sys.argv])}
+    (SHIP / "card.json").write_text(json.dumps(data, indent=1) + "\n")
+    lines = [
+        "# explore: the learned exploration top level (thesis §4.5)", "",
+        "Picks the outlet at each mapped junction with two outlets, in `piratenav/Explore-v0`, "
+        "from map-only features of its two slots (unexplored, the map distance through it to "
+        "the nearest unexplored outlet, whether it leads to a fully explored node, the mapped "
+        "pipe's length, straight on, up/down, how often it was taken) and of the map "
+        "(unexplored ports, nodes, sim time, arrival direction, visits of the node). The "
+        "frontier explorer's loop does everything else (driving legs, detecting and mapping "
+        "junctions, recoveries). Used by `piratenav explore NETWORK.json --top learned`.", "",
+        "## How it was trained", "",
+        f"* SB3 PPO `MlpPolicy` ({'-'.join(map(str, state.get('net_arch', [])))} tanh), one env "
+        f"(n_envs=1), {state['timesteps']} decisions in {len(eps)} episodes, "
+        f"{state['wall_time']} s of training wall time on {state.get('machine')} "
+        "(2 cores shared with other jobs).",
+        f"* PPO settings: {json.dumps(state.get('ppo'))}; training episodes end at "
+        f"{state.get('train_max_sim_time')} simulated seconds.",
+        "* Reward (§4.5): the rise in explored percentage / 100, minus 0.001 per simulated "
+        "second. Training networks: fresh closed networks (one loop for an even seed, two for an "
+        "odd one, `p_transversal` 0.75), seeds drawn from [100000, 1100000): never the "
+        "evaluation networks below.",
+        *[f"* Command: `{c}`" for c in data["train_commands"]],
+        f"* Training episodes: the first {k} explored {training['first']['explored_percent']}% in "
+        f"{training['first']['sim_time']} s (return {training['first']['return']}), the last {k} "
+        f"{training['last']['explored_percent']}% in {training['last']['sim_time']} s (return "
+        f"{training['last']['return']}).", "",
+        "## How it scores", "",
+        "The same fresh closed networks (seeds from 1000, loops alternating 1/2, "
+        "`p_transversal` 0.75, 400 simulated seconds), through the robot's sensors only, beside "
+        "the frontier explorer and a uniformly random choice of outlet (chance):", "",
+        "| top level | networks | explored % (mean) | exact maps | mean sim time (s) | "
+        "recoveries | wall time (s) | results | command |",
+        "|---|---|---|---|---|---|---|---|---|"]
+    for r in results:
+        lines.append(f"| {r.get('top', 'frontier')} | {r['networks']} | "
+                     f"{r['mean_explored_percent']} | {r['maps_correct']}/{r['networks']} | "
+                     f"{r['mean_sim_time']} | {r['recoveries']} | {r['wall_time']} | "
+                     f"`{r['file']}` | `{r['command']}` |")
+    lines += ["", f"Card written by `{data['card_command']}`."]
+    (SHIP / "card.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    t = sub.add_parser("train")
+    t.add_argument("--out", default="runs/explore")
+    t.add_argument("--max-wall", type=float, default=2100.0, help="training seconds in all")
+    t.add_argument("--timesteps", type=int, default=100_000, help="most decisions")
+    t.add_argument("--seed", type=int, default=0)
+    c = sub.add_parser("card")
+    c.add_argument("--out", default="runs/explore")
+    c.add_argument("--results", nargs="+", required=True,
+                   help="explore_table.py OUT prefixes (OUT.json) to put on the card")
+    args = ap.parse_args()
+    train(args) if args.cmd == "train" else card(args)
+
+
+if __name__ == "__main__":
+    main()
