@@ -9,16 +9,19 @@ all (a second call resumes from the checkpoint until the budget is spent).
 results of the frontier, learned and random top levels on the same networks.
 
 Usage:
-  PYTHONPATH=src python benchmarks/ship_explore.py train --out runs/explore --max-wall 2100
-  PYTHONPATH=src python benchmarks/explore_table.py --top learned --policy runs/explore/model.zip --out results/explore_learned
-  PYTHONPATH=src python benchmarks/explore_table.py --top random --out results/explore_random
+  PYTHONPATH=src python benchmarks/ship_explore.py train --out runs/explore --max-wall 2400
+  PYTHONPATH=src python benchmarks/explore_table.py --networks 30 --top learned \\
+      --policy runs/explore/model.zip --out results/explore_learned_30
+  PYTHONPATH=src python benchmarks/explore_table.py --networks 30 --top random \\
+      --out results/explore_random_30
   PYTHONPATH=src python benchmarks/ship_explore.py card --out runs/explore \\
-      --results results/explore results/explore_learned results/explore_random
+      --results results/explore_30 results/explore_learned_30 results/explore_random_30
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
 import platform
@@ -35,7 +38,7 @@ SHIP = ROOT / "src" / "piratenav" / "policies" / "explore"
 
 #: PPO settings: few decisions per episode (one per two-outlet junction) and a slow simulator
 #: leave a few hundred decisions in the budget, so small rollouts and a short horizon.
-PPO_KWARGS: dict[str, Any] = {"n_steps": 32, "batch_size": 16, "n_epochs": 10,
+PPO_KWARGS: dict[str, Any] = {"n_steps": 16, "batch_size": 8, "n_epochs": 10,
                               "learning_rate": 1e-3, "gamma": 0.95, "gae_lambda": 0.95,
                               "clip_range": 0.2, "ent_coef": 0.0}
 NET_ARCH = [32, 32]
@@ -69,7 +72,7 @@ def train(args: argparse.Namespace) -> None:
     if state["wall_time"] >= args.max_wall:
         print(f"budget spent: {state['wall_time']:.0f} s >= {args.max_wall} s", flush=True)
         return
-    env = ExploreEnv(max_sim_time=TRAIN_MAX_SIM_TIME)
+    env = ExploreEnv(max_sim_time=args.max_sim_time)
     # a resumed call draws other networks: the env's seed moves on with the episodes
     env.reset(seed=args.seed + len(state["episodes"]))
     if (out / "model.zip").is_file():
@@ -111,24 +114,47 @@ def train(args: argparse.Namespace) -> None:
     state["calls"].append({"command": " ".join(["python", *sys.argv]),
                            "timesteps": int(model.num_timesteps) - start_steps,
                            "wall_time": round(time.perf_counter() - t0, 1)})
-    state.update(ppo=PPO_KWARGS, net_arch=NET_ARCH, train_max_sim_time=TRAIN_MAX_SIM_TIME,
+    state.update(ppo=PPO_KWARGS, net_arch=NET_ARCH, train_max_sim_time=args.max_sim_time,
                  seed=args.seed, machine=_machine())
     state_path.write_text(json.dumps(state, indent=1))
     print(f"{state['timesteps']} decisions, {len(state['episodes'])} episodes, "
           f"{state['wall_time']} s of training in all", flush=True)
 
 
-def _summary(path: str) -> dict[str, Any]:
+def _summaries(path: str, first: int) -> list[dict[str, Any]]:
+    """The explore_table result ``path``.json summed over its first ``first`` networks and
+    over all of them (the runs are deterministic: the first rows of a 30-network run are the
+    8-network run's)."""
     data = json.loads(Path(f"{path}.json").read_text())
-    return {"file": f"{path}.md", **data["summary"]}
+    runs, summary = data["runs"], data["summary"]
+    out = []
+    for rows in ([runs[:first]] if len(runs) > first else []) + [runs]:
+        seeds = f"{rows[0]['seed']}-{rows[-1]['seed']}"
+        out.append({"top": summary.get("top", "frontier"), "file": f"{path}.md",
+                    "command": summary["command"], "networks": len(rows), "seeds": seeds,
+                    "explored_percent": round(float(np.mean([r["explored_percent"]
+                                                             for r in rows])), 2),
+                    "maps_correct": sum(r["map_correct"] for r in rows),
+                    "fully_explored": sum(r["reason"] == "explored" for r in rows),
+                    "sim_time": round(float(np.mean([r["sim_time"] for r in rows])), 1),
+                    "recoveries": sum(r["recoveries"] for r in rows),
+                    "ends": {k: sum(r["reason"] == k for r in rows)
+                             for k in sorted({r["reason"] for r in rows})},
+                    "wall_time": summary["wall_time"] if rows is runs else None,
+                    "machine": summary.get("machine")})
+    return out
 
 
 def card(args: argparse.Namespace) -> None:
     out = Path(args.out)
     state = json.loads((out / "state.json").read_text())
-    SHIP.mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(out / "model.zip", SHIP / "model.zip")
-    results = [_summary(p) for p in args.results]
+    ship = Path(args.ship_dir)
+    ship.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(out / "model.zip", ship / "model.zip")
+    digest = hashlib.sha256((ship / "model.zip").read_bytes()).hexdigest()
+    results = sorted((row for p in args.results for row in _summaries(p, args.first)),
+                     key=lambda r: (r["networks"], ("frontier", "learned", "random").index(
+                         r["top"])))
     eps = state["episodes"]
     k = min(10, len(eps) // 2) or 1
 
@@ -143,12 +169,12 @@ def card(args: argparse.Namespace) -> None:
             "policy": "MlpPolicy", "net_arch": state.get("net_arch"), "ppo": state.get("ppo"),
             "timesteps": state["timesteps"], "episodes": len(eps),
             "wall_time": state["wall_time"], "machine": state.get("machine"),
-            "seed": state.get("seed"), "train_max_sim_time": state.get("train_max_sim_time"),
+            "seed": state.get("seed"), "model_sha256": digest, "train_max_sim_time": state.get("train_max_sim_time"),
             "training_networks": "fresh closed networks, seeds drawn from [100000, 1100000)",
             "train_commands": [c["command"] for c in state["calls"]],
             "training": training, "evaluation": results,
             "card_command": " ".join(["python", *sys.argv])}
-    (SHIP / "card.json").write_text(json.dumps(data, indent=1) + "\n")
+    (ship / "card.json").write_text(json.dumps(data, indent=1) + "\n")
     lines = [
         "# explore: the learned exploration top level (thesis §4.5)", "",
         "Picks the outlet at each mapped junction with two outlets, in `piratenav/Explore-v0`, "
@@ -162,7 +188,7 @@ def card(args: argparse.Namespace) -> None:
         f"* SB3 PPO `MlpPolicy` ({'-'.join(map(str, state.get('net_arch', [])))} tanh), one env "
         f"(n_envs=1), {state['timesteps']} decisions in {len(eps)} episodes, "
         f"{state['wall_time']} s of training wall time on {state.get('machine')} "
-        "(2 cores shared with other jobs).",
+        "(shared with other jobs).",
         f"* PPO settings: {json.dumps(state.get('ppo'))}; training episodes end at "
         f"{state.get('train_max_sim_time')} simulated seconds.",
         "* Reward (§4.5): the rise in explored percentage / 100, minus 0.001 per simulated "
@@ -178,16 +204,24 @@ def card(args: argparse.Namespace) -> None:
         "The same fresh closed networks (seeds from 1000, loops alternating 1/2, "
         "`p_transversal` 0.75, 400 simulated seconds), through the robot's sensors only, beside "
         "the frontier explorer and a uniformly random choice of outlet (chance):", "",
-        "| top level | networks | explored % (mean) | exact maps | mean sim time (s) | "
-        "recoveries | wall time (s) | results | command |",
+        "| top level | networks (seeds) | explored % (mean) | explored fully | exact maps | "
+        "mean sim time (s) | recoveries | how runs ended | results |",
         "|---|---|---|---|---|---|---|---|---|"]
     for r in results:
-        lines.append(f"| {r.get('top', 'frontier')} | {r['networks']} | "
-                     f"{r['mean_explored_percent']} | {r['maps_correct']}/{r['networks']} | "
-                     f"{r['mean_sim_time']} | {r['recoveries']} | {r['wall_time']} | "
-                     f"`{r['file']}` | `{r['command']}` |")
-    lines += ["", f"Card written by `{data['card_command']}`."]
-    (SHIP / "card.md").write_text("\n".join(lines) + "\n")
+        ends = ", ".join(f"{k} {v}" for k, v in r["ends"].items())
+        lines.append(f"| {r['top']} | {r['networks']} ({r['seeds']}) | {r['explored_percent']} | "
+                     f"{r['fully_explored']}/{r['networks']} | {r['maps_correct']}/{r['networks']} "
+                     f"| {r['sim_time']} | {r['recoveries']} | {ends} | `{r['file']}` |")
+    lines += ["", "Commands (each writes its results file; the first rows of a 30-network run "
+              "are the 8-network run):", ""]
+    for cmd in dict.fromkeys(r["command"] for r in results):
+        lines.append(f"* `{cmd}`")
+    lines += ["", "Machine: " + "; ".join(dict.fromkeys(
+        f"{r['top']}: {r['machine']}, {r['wall_time']} s wall" for r in results
+        if r["wall_time"] is not None)) + "."]
+    lines += ["", f"The learned rows ran the model shipped here (sha256 `{digest[:16]}…`). "
+              f"Card written by `{data['card_command']}`."]
+    (ship / "card.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
 
@@ -199,10 +233,15 @@ def main() -> None:
     t.add_argument("--max-wall", type=float, default=2100.0, help="training seconds in all")
     t.add_argument("--timesteps", type=int, default=100_000, help="most decisions")
     t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--max-sim-time", type=float, default=TRAIN_MAX_SIM_TIME,
+                   help="simulated seconds per training episode")
     c = sub.add_parser("card")
     c.add_argument("--out", default="runs/explore")
     c.add_argument("--results", nargs="+", required=True,
                    help="explore_table.py OUT prefixes (OUT.json) to put on the card")
+    c.add_argument("--ship-dir", default=str(SHIP), help="where the model and card go")
+    c.add_argument("--first", type=int, default=8,
+                   help="also sum each result over its first this many networks")
     args = ap.parse_args()
     train(args) if args.cmd == "train" else card(args)
 
