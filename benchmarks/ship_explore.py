@@ -145,6 +145,46 @@ def _summaries(path: str, first: int) -> list[dict[str, Any]]:
     return out
 
 
+#: Synthetic decisions the card shows the policy's slot probabilities on: per slot, the
+#: features that are not 0 (both slots valid; map: 0.3 of its unexplored-port scale, 0.2 of its
+#: node scale, 0.3 of the time limit).
+PROBES: tuple[tuple[str, dict[str, float], dict[str, float]], ...] = (
+    ("both unexplored", {"unexplored": 1}, {"unexplored": 1}),
+    ("slot 0 unexplored, slot 1 explored (frontier 1 m that way)", {"unexplored": 1},
+     {"frontier_dist": 0.1, "edge_length": 0.05, "to_explored_node": 1}),
+    ("slot 0 explored (frontier 1 m that way), slot 1 unexplored",
+     {"frontier_dist": 0.1, "edge_length": 0.05, "to_explored_node": 1}, {"unexplored": 1}),
+    ("both explored, frontier 0.5 m via slot 0, 3 m via slot 1",
+     {"frontier_dist": 0.05, "edge_length": 0.05}, {"frontier_dist": 0.3, "edge_length": 0.05}),
+    ("both explored, frontier 3 m via slot 0, 0.5 m via slot 1",
+     {"frontier_dist": 0.3, "edge_length": 0.05}, {"frontier_dist": 0.05, "edge_length": 0.05}),
+)
+
+
+def probe(model_path: Path) -> list[dict[str, Any]]:
+    """The policy's slot probabilities on :data:`PROBES`."""
+    import torch
+    from stable_baselines3 import PPO
+
+    from piratenav.missions.choice import N_SLOTS, SLOT_FEATURES, observation_size
+
+    model = PPO.load(str(model_path), device="cpu")
+    col = {n: k for k, n in enumerate(SLOT_FEATURES)}
+    out = []
+    for name, *per in PROBES:
+        obs = np.zeros(observation_size(), np.float32)
+        for k, feats in enumerate(per):
+            obs[k * len(SLOT_FEATURES) + col["valid"]] = 1.0
+            for f, v in feats.items():
+                obs[k * len(SLOT_FEATURES) + col[f]] = v
+        obs[N_SLOTS * len(SLOT_FEATURES):] = (0.3, 0.2, 0.3, 0.0, 0.0)
+        with torch.no_grad():
+            dist = model.policy.get_distribution(torch.as_tensor(obs)[None])
+        probs = dist.distribution.probs[0].numpy()
+        out.append({"decision": name, "p_slot": [round(float(p), 3) for p in probs]})
+    return out
+
+
 def card(args: argparse.Namespace) -> None:
     out = Path(args.out)
     state = json.loads((out / "state.json").read_text())
@@ -172,7 +212,7 @@ def card(args: argparse.Namespace) -> None:
             "seed": state.get("seed"), "model_sha256": digest, "train_max_sim_time": state.get("train_max_sim_time"),
             "training_networks": "fresh closed networks, seeds drawn from [100000, 1100000)",
             "train_commands": [c["command"] for c in state["calls"]],
-            "training": training, "evaluation": results,
+            "training": training, "probes": probe(ship / "model.zip"), "evaluation": results,
             "card_command": " ".join(["python", *sys.argv])}
     (ship / "card.json").write_text(json.dumps(data, indent=1) + "\n")
     lines = [
@@ -200,6 +240,10 @@ def card(args: argparse.Namespace) -> None:
         f"{training['first']['sim_time']} s (return {training['first']['return']}), the last {k} "
         f"{training['last']['explored_percent']}% in {training['last']['sim_time']} s (return "
         f"{training['last']['return']}).", "",
+        "Slot probabilities of the policy on synthetic decisions (the most likely slot is what "
+        "`--top learned` takes):", "", "| decision | p(slot 0) | p(slot 1) |", "|---|---|---|",
+        *[f"| {p['decision']} | {p['p_slot'][0]} | {p['p_slot'][1]} |" for p in data["probes"]],
+        "",
         "## How it scores", "",
         "The same fresh closed networks (seeds from 1000, loops alternating 1/2, "
         "`p_transversal` 0.75, 400 simulated seconds), through the robot's sensors only, beside "

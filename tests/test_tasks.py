@@ -91,8 +91,10 @@ def test_task_of_env_sees_through_wrappers() -> None:
 
 def test_registration_covers_the_table() -> None:
     ours = {i for i in gym.registry if i.startswith("piratenav/")}
-    assert ours == {t.env_id for t in TASKS} | {piratenav.TOP_LEVEL_ENV[0]}
+    assert ours == {t.env_id for t in TASKS} | {piratenav.TOP_LEVEL_ENV[0],
+                                                piratenav.EXPLORE_ENV[0]}
     assert gym.registry[piratenav.TOP_LEVEL_ENV[0]].entry_point == piratenav.TOP_LEVEL_ENV[1]
+    assert gym.registry[piratenav.EXPLORE_ENV[0]].entry_point == piratenav.EXPLORE_ENV[1]
     for row in TASKS:
         assert gym.registry[row.env_id].entry_point == row.env
     from piratenav.envs import ENVS
