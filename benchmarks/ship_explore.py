@@ -59,11 +59,6 @@ def _machine() -> str:
 
 
 def train(args: argparse.Namespace) -> None:
-    from stable_baselines3 import PPO
-    from stable_baselines3.common.callbacks import BaseCallback
-
-    from piratenav.missions.explore_env import ExploreEnv
-
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     state_path = out / "state.json"
@@ -72,6 +67,11 @@ def train(args: argparse.Namespace) -> None:
     if state["wall_time"] >= args.max_wall:
         print(f"budget spent: {state['wall_time']:.0f} s >= {args.max_wall} s", flush=True)
         return
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from piratenav.missions.explore_env import ExploreEnv
+
     env = ExploreEnv(max_sim_time=args.max_sim_time)
     # a resumed call draws other networks: the env's seed moves on with the episodes
     env.reset(seed=args.seed + len(state["episodes"]))
@@ -201,15 +201,17 @@ def card(args: argparse.Namespace) -> None:
     def mean(rows: list[dict[str, Any]], key: str) -> float:
         return round(float(np.mean([r[key] for r in rows])), 2) if rows else float("nan")
 
-    training = {"first": {"episodes": k, "explored_percent": mean(eps[:k], "explored_percent"),
-                          "sim_time": mean(eps[:k], "sim_time"), "return": mean(eps[:k], "return")},
-                "last": {"episodes": k, "explored_percent": mean(eps[-k:], "explored_percent"),
-                         "sim_time": mean(eps[-k:], "sim_time"), "return": mean(eps[-k:], "return")}}
+    def part(rows: list[dict[str, Any]]) -> dict[str, Any]:
+        return {"episodes": len(rows), "explored_percent": mean(rows, "explored_percent"),
+                "sim_time": mean(rows, "sim_time"), "return": mean(rows, "return")}
+
+    training = {"first": part(eps[:k]), "last": part(eps[-k:])}
     data = {"agent": "explore", "env_id": "piratenav/Explore-v0", "algorithm": "PPO",
             "policy": "MlpPolicy", "net_arch": state.get("net_arch"), "ppo": state.get("ppo"),
             "timesteps": state["timesteps"], "episodes": len(eps),
             "wall_time": state["wall_time"], "machine": state.get("machine"),
-            "seed": state.get("seed"), "model_sha256": digest, "train_max_sim_time": state.get("train_max_sim_time"),
+            "seed": state.get("seed"), "model_sha256": digest,
+            "train_max_sim_time": state.get("train_max_sim_time"),
             "training_networks": "fresh closed networks, seeds drawn from [100000, 1100000)",
             "train_commands": [c["command"] for c in state["calls"]],
             "training": training, "probes": probe(ship / "model.zip"), "evaluation": results,
@@ -256,6 +258,21 @@ def card(args: argparse.Namespace) -> None:
         lines.append(f"| {r['top']} | {r['networks']} ({r['seeds']}) | {r['explored_percent']} | "
                      f"{r['fully_explored']}/{r['networks']} | {r['maps_correct']}/{r['networks']} "
                      f"| {r['sim_time']} | {r['recoveries']} | {ends} | `{r['file']}` |")
+    verdict = []
+    for n in sorted({r["networks"] for r in results}):
+        by = {r["top"]: r for r in results if r["networks"] == n}
+        if {"learned", "frontier", "random"} <= set(by):
+            lr, fr, ra = (by[k]["explored_percent"] for k in ("learned", "frontier", "random"))
+            verdict.append(f"on {n} networks the learned explorer explores {lr}%, "
+                           f"{'more' if lr > fr else 'less'} than the frontier explorer ({fr}%) "
+                           f"and {'more' if lr > ra else 'less'} than chance ({ra}%)")
+    if verdict:
+        lines += ["", "Verdict: " + "; ".join(verdict) + (
+            ". It does not beat the random chooser." if any("than chance" in v and "less than "
+                                                           "chance" in v for v in verdict)
+            else ".")]
+    data["verdict"] = verdict
+    (ship / "card.json").write_text(json.dumps(data, indent=1) + "\n")
     lines += ["", "Commands (each writes its results file; the first rows of a 30-network run "
               "are the 8-network run):", ""]
     for cmd in dict.fromkeys(r["command"] for r in results):

@@ -21,7 +21,7 @@ def _run(*args: str) -> str:
 
 def test_train_resume_card(tmp_path: Path) -> None:
     run, ship = tmp_path / "run", tmp_path / "ship"
-    _run("train", "--out", str(run), "--max-wall", "1", "--max-sim-time", "15")
+    _run("train", "--out", str(run), "--max-wall", "1", "--max-sim-time", "8")
     state = json.loads((run / "state.json").read_text())
     assert state["timesteps"] >= 1 and (run / "model.zip").is_file()
     assert "budget spent" in _run("train", "--out", str(run), "--max-wall", "1")

@@ -28,8 +28,9 @@ from piratenav.missions.explore import ExploreOutcome, FrontierExplorer
 from piratenav.missions.mapping import Dir, MapNode
 
 __all__ = ["DIST_BOUND", "GLOBAL_FEATURES", "N_SLOTS", "SLOT_FEATURES", "Decision",
-           "DecisionMemory", "SlotChooser", "frontier_slot", "observation_size",
-           "policy_slot_chooser", "random_slot_chooser", "run_with_slots", "slot_decisions", "slots"]
+           "DecisionMemory", "SlotChooser", "SlotDecisions", "decision", "frontier_slot",
+           "observation_size", "policy_slot_chooser", "random_slot_chooser", "run_with_slots",
+           "slot_decisions", "slots"]
 
 #: Outlet slots of one decision (the action's size).
 N_SLOTS = 2

@@ -5,7 +5,9 @@
     policies/clamp_drive/card.md     the same for people
 
 The sub-policies' folders are named after their tasks; ``policies/traverse/`` holds the
-learned top level (§4.4), which ``piratenav traverse --top learned`` drives with.
+learned top level (§4.4), which ``piratenav traverse --top learned`` drives with;
+``policies/explore/`` the learned exploration top level (§4.5, ``piratenav/Explore-v0``), which
+``piratenav explore --top learned`` explores with.
 ``piratenav eval AGENT`` uses them by default, and the top level's options pick up a
 sub-policy as soon as its folder holds a ``model.zip``.
 """
