@@ -108,6 +108,15 @@ def test_env_runs_a_short_episode_in_its_spaces() -> None:
     env.close()
 
 
+@pytest.mark.slow
+def test_env_passes_gymnasium_check_env() -> None:
+    """Gymnasium's checker (spaces, seeding, reset and step determinism); 60 simulated seconds
+    so the checked step does not run into the time limit (~40 s wall on a loaded machine)."""
+    from gymnasium.utils.env_checker import check_env
+
+    check_env(ExploreEnv(max_sim_time=60.0), skip_render_check=True)
+
+
 def test_env_options_are_checked() -> None:
     with pytest.raises(InputError, match="max_sim_time"):
         ExploreEnv(max_sim_time=0.0)
