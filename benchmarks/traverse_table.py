@@ -26,6 +26,17 @@ check (which would refuse the narrow ones).
 
 Scripted options with the fallback on or off are one configuration (there is no learned option
 to fall back from), run once.
+
+``--network-set`` picks the networks (:data:`NETWORK_SETS`): ``standard`` (the default, the
+above), ``harder`` (8 segments, 70 % of the bends tees, every tee transversal, start
+horizontal, up or down at random, the generator's reducers, the wide start pipe in every
+network — it stays wide until a reducer narrows it: the generator has no whole-network wide
+option — and mitred corners in the odd seeds) or ``closed`` (§5.1.3: one loop for odd seeds,
+two for even, tees 75 % transversal), each driven along its planned route. The two other sets
+go to ``results/traverse_harder.json``/``.md`` (by set and by feature):
+
+    MUJOCO_GL=egl .venv/bin/python benchmarks/traverse_table.py --network-set harder \
+        --networks 20 --first-seed 30000 --configs rules/scripted
 """
 
 from __future__ import annotations
@@ -38,7 +49,9 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
+from piratenav.errors import InputError
 from piratenav.io import atomic_write_text
+from piratenav.pipes.config import NetworkConfig
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from scripted_table import machine  # noqa: E402
@@ -55,6 +68,57 @@ CONFIGS: dict[str, tuple[str, str, bool, bool]] = {
 }
 SCENARIO = {"segments": 5, "p_tee": 0.5, "p_transversal": 1.0}
 DEFAULT_OUT = ROOT / "results" / "traverse.json"
+HARDER_OUT = ROOT / "results" / "traverse_harder.json"
+#: Network set -> the generator's options (``NetworkConfig`` keywords) every network shares.
+NETWORK_SETS: dict[str, dict[str, Any]] = {
+    "standard": SCENARIO,
+    "harder": {"segments": 8, "p_tee": 0.7, "p_transversal": 1.0, "start": "random",
+               "p_reducer": 0.2, "p_wide_start": 1.0},
+    "closed": {"closed": True, "p_transversal": 0.75},
+}
+#: Network set -> (option, values): the option alternates with the seed (value ``seed % n``).
+ALTERNATING: dict[str, tuple[str, tuple[Any, ...]]] = {
+    "harder": ("sharp_corners", (False, True)),
+    "closed": ("loops", (2, 1)),
+}
+
+
+def network_options(network_set: str, seed: int) -> dict[str, Any]:
+    """The generator's options of the network of ``seed`` in ``network_set`` (§5.1, §5.3.4)."""
+    if network_set not in NETWORK_SETS:
+        raise InputError("--network-set", f"unknown set {network_set!r}; allowed: "
+                                          f"{', '.join(NETWORK_SETS)}")
+    options = dict(NETWORK_SETS[network_set])
+    if network_set in ALTERNATING:
+        key, values = ALTERNATING[network_set]
+        options[key] = values[seed % len(values)]
+    return options
+
+
+def network_config(network_set: str, seed: int) -> NetworkConfig:
+    """:func:`network_options` as the validated ``NetworkConfig``."""
+    return NetworkConfig.from_options(**network_options(network_set, seed))
+
+
+def network_features(net: Any, config: NetworkConfig) -> dict[str, Any]:
+    """What makes a network hard: the start pipe's direction and width, mitred corners, and
+    the reducers and tees in the network and on the planned route (§5.2), the loops."""
+    from piratenav.pipes.route import plan_scripted_route
+
+    order, target, _ = plan_scripted_route(net)
+    first = net.elements[0]
+    z = float(first.axis[2])
+    kinds = [e.kind for e in net.elements]
+    on_route = [net.elements[k].kind for k in order]
+    return {
+        "start": "up" if z > 0.5 else "down" if z < -0.5 else "horizontal",
+        "wide_start": bool(first.ports[0].diameter > config.nominal_diameter + 1e-9),
+        "sharp": config.sharp_corners, "loops": config.loops if config.closed else 0,
+        "reducers": kinds.count("reducer"), "tees": kinds.count("tee"),
+        "route_reducers": on_route.count("reducer"), "route_tees": on_route.count("tee"),
+        "route_corners": on_route.count("corner"), "route_elements": len(order),
+        "target": target,
+    }
 
 
 def failure_site(result: Any, network: Any) -> str | None:
@@ -68,6 +132,16 @@ def failure_site(result: Any, network: Any) -> str | None:
     if r is None:
         return f"start: {result.reason}"
     return f"{r.option} {r.reason} in a {network.elements[r.element].kind} → {result.reason}"
+
+
+def failure_where(result: Any, network: Any) -> dict[str, Any] | None:
+    """The element (index, kind) the run ended in and the route arclength (m) the front tip
+    had reached, of a failed run; None for a success."""
+    if result.success or not result.log:
+        return None
+    last = result.log[-1]
+    return {"element": last.element, "kind": network.elements[last.element].kind,
+            "s": round(last.s_start + last.distance, 3)}
 
 
 def run_config(name: str, net: Any, seed: int, registries: dict[str, Any],
@@ -89,19 +163,25 @@ def run_config(name: str, net: Any, seed: int, registries: dict[str, Any],
             "distance": round(r.distance, 3), "recoveries": r.recoveries,
             "fallbacks": r.fallbacks, "substitutes": r.substitutes,
             "learned_share": round(r.learned_share, 3), "wall_time": round(r.wall_time, 1),
-            "failed_at": failure_site(r, net), "options": r.options()}
+            "failed_at": failure_site(r, net), "where": failure_where(r, net),
+            "options": r.options(), **({} if r.success else {"log": [o.to_dict() for o in r.log]})}
 
 
 def run_network(seed: int, registries: dict[str, Any], configs: list[str],
-                out: dict[str, Any] | None = None, top_policy: Path | None = None
-                ) -> dict[str, Any]:
+                out: dict[str, Any] | None = None, top_policy: Path | None = None,
+                network_set: str = "standard") -> dict[str, Any]:
     """The configurations ``configs`` that ``out`` (the network's entry so far) lacks, on the
-    network of ``seed``."""
+    network of ``seed`` in ``network_set``."""
     from piratenav.apps.network import make_network
 
-    net = make_network(seed, SCENARIO)
-    out = out if out is not None else {"seed": seed, "elements": len(net.elements),
-                                       "tees": sum(e.kind == "tee" for e in net.elements)}
+    options = network_options(network_set, seed)
+    net = make_network(seed, options)
+    if out is None:
+        out = {"seed": seed, "elements": len(net.elements),
+               "tees": sum(e.kind == "tee" for e in net.elements)}
+        if network_set != "standard":
+            out = {"set": network_set, **out,
+                   "features": network_features(net, NetworkConfig.from_options(**options))}
     for name in configs:
         if name not in out:
             out[name] = run_config(name, net, seed, registries, top_policy)
@@ -123,6 +203,18 @@ def summarise(runs: list[dict[str, Any]], name: str) -> dict[str, Any]:
         "reasons": dict(Counter(r["reason"] for r in rs)),
         "failed_at": dict(Counter(r["failed_at"] for r in rs if r["failed_at"])),
     }
+
+
+def summaries(runs: list[dict[str, Any]]) -> dict[str, Any]:
+    """:func:`summarise` of each configuration run; by network set when other sets are there."""
+    def of(rs: list[dict[str, Any]]) -> dict[str, Any]:
+        return {c: summarise(rs, c) for c in CONFIGS if any(c in n for n in rs)}
+
+    sets = {n.get("set", "standard") for n in runs}
+    if sets <= {"standard"}:
+        return of(runs)
+    return {s: of([n for n in runs if n.get("set", "standard") == s])
+            for s in NETWORK_SETS if s in sets}
 
 
 SWEEP = (0.06, 0.07, 0.08, 0.09, 0.1, 0.11, 0.12, 0.125)
@@ -213,11 +305,114 @@ def write_markdown(data: dict[str, Any], path: Path) -> None:
     atomic_write_text(path, "\n".join(lines) + "\n")
 
 
+#: Feature -> how a network's ``features`` fall into its rows.
+FEATURE_ROWS: dict[str, Any] = {
+    "start": lambda f: f["start"],
+    "corners": lambda f: "mitred" if f["sharp"] else "smooth",
+    "reducers on the route": lambda f: str(min(f["route_reducers"], 2)).replace("2", "2+"),
+    "tees on the route": lambda f: ("0–1" if f["route_tees"] <= 1 else
+                                     "2–3" if f["route_tees"] <= 3 else "4+"),
+    "loops": lambda f: str(f["loops"]),
+}
+
+
+def write_sets_markdown(data: dict[str, Any], path: Path) -> None:
+    """``results/traverse_harder.md``: success by network set and configuration, then by
+    feature, then each failed run."""
+    runs = data.get("networks", [])
+    sets = [s for s in NETWORK_SETS if any(n.get("set") == s for n in runs)]
+    configs = [c for c in CONFIGS if any(c in n for n in runs)]
+    lines = [
+        "# Route traversal on harder networks", "",
+        "`piratenav.hierarchy.run_hierarchy` (the rules top level) from the start port to the",
+        "far end of the planned route's target (§5.2), on fresh networks of each set",
+        "(`benchmarks/traverse_table.py`, `NETWORK_SETS`):", "",
+    ]
+    for name in sets:
+        opts = dict(NETWORK_SETS[name])
+        if name in ALTERNATING:
+            key, values = ALTERNATING[name]
+            opts[key] = " / ".join(f"{v} (seed % {len(values)} = {k})"
+                                   for k, v in enumerate(values))
+        lines.append(f"- `{name}`: " + ", ".join(f"{k}={v}" for k, v in opts.items()))
+    lines += [
+        "", "`harder`: the start pipe is always the wide pipe (p_wide_start 1.0); it stays wide "
+        "until a reducer narrows it (the generator has no whole-network wide option). Start: "
+        "the start pipe's direction as drawn. Options: `scripted` = the scripted moves; "
+        "`learned` = the shipped clamp-drive policy with the scripted fallback.", "",
+        f"Reproduce: `{data.get('command', '')}`  ",
+        f"Machine: {data.get('machine', '')}; wall time of the runs "
+        f"{data.get('wall_time_total', 0)} s.", "",
+        "| set | configuration | networks (seeds) | success | mean sim time (s) "
+        "| sim time per m (s/m) | recoveries | failures |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for name in sets:
+        ran_set = [n for n in runs if n.get("set") == name]
+        seeds = sorted(n["seed"] for n in ran_set)
+        for c in configs:
+            ran = [n for n in ran_set if c in n]
+            if not ran:
+                continue
+            s = summarise(ran, c)
+            where = ", ".join(f"{k} ×{v}" for k, v in sorted(s["failed_at"].items())) or "—"
+            lines.append(f"| {name} | {c} | {len(ran)} ({seeds[0]}–{seeds[-1]}) | "
+                         f"{s['successes']}/{s['runs']} ({s['rate']:.0%}) | "
+                         f"{s['mean_sim_time_success']} | {s['sim_time_per_metre']} | "
+                         f"{s['recoveries']} | {where} |")
+    lines += ["", "## By feature (all sets)", "",
+              "| feature | value | " + " | ".join(configs) + " |",
+              "|---|---|" + "---|" * len(configs)]
+    for feature, key in FEATURE_ROWS.items():
+        groups: dict[str, list[dict[str, Any]]] = {}
+        for n in runs:
+            if "features" in n and (feature != "loops" or n.get("set") == "closed") and (
+                    feature != "corners" or n.get("set") == "harder"):
+                groups.setdefault(key(n["features"]), []).append(n)
+        for value in sorted(groups):
+            cells = []
+            for c in configs:
+                s = summarise([n for n in groups[value] if c in n], c)
+                cells.append(f"{s['successes']}/{s['runs']}" if s["runs"] else "—")
+            lines.append(f"| {feature} | {value} | " + " | ".join(cells) + " |")
+    failed = [(n, c) for n in runs for c in configs if c in n and not n[c]["success"]]
+    lines += ["", "## Failed runs", ""]
+    if failed:
+        lines += ["| set | seed | configuration | features | reason | sim time (s) | where |",
+                  "|---|---|---|---|---|---|---|"]
+        for n, c in failed:
+            f, r = n["features"], n[c]
+            feats = (f"start {f['start']}, {'mitred' if f['sharp'] else 'smooth'}, reducers "
+                     f"{f['route_reducers']}/{f['reducers']}, tees {f['route_tees']}/{f['tees']}"
+                     f", loops {f['loops']}")
+            w = r.get("where") or {}
+            at = f"{r['failed_at']} (element {w.get('element')}, s = {w.get('s')} m)"
+            lines.append(f"| {n['set']} | {n['seed']} | {c} | {feats} | {r['reason']} | "
+                         f"{r['sim_time']} | {at} |")
+        lines += ["", "Reducers, tees: on the route / in the network."]
+    else:
+        lines.append("None.")
+    atomic_write_text(path, "\n".join(lines) + "\n")
+
+
+def write_any_markdown(data: dict[str, Any], path: Path) -> None:
+    """The table of a JSON file: by set (:func:`write_sets_markdown`) when it holds networks
+    of sets other than ``standard``, else the configurations' table (:func:`write_markdown`)."""
+    if any(n.get("set", "standard") != "standard" for n in data.get("networks", [])):
+        write_sets_markdown(data, path)
+    else:
+        write_markdown(data, path)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--networks", type=int, default=50)
     ap.add_argument("--first-seed", type=int, default=20_000)
-    ap.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    ap.add_argument("--out", type=Path,
+                    help="results JSON (default: results/traverse.json for the standard set, "
+                         "results/traverse_harder.json for the others)")
+    ap.add_argument("--network-set", default="standard",
+                    help=f"networks to run on: {', '.join(NETWORK_SETS)} (default standard)")
     ap.add_argument("--markdown-only", action="store_true")
     ap.add_argument("--clamp-sweep", action="store_true",
                     help="only (re)measure the clamping range sweep into the JSON")
@@ -226,6 +421,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--top-policy", type=Path, help="the learned top level's model zip "
                                                     "(default: the shipped traverse policy)")
     args = ap.parse_args(argv)
+    if args.network_set not in NETWORK_SETS:
+        ap.error(f"--network-set: unknown set {args.network_set!r}; allowed: "
+                 f"{', '.join(NETWORK_SETS)}")
+    default_out = DEFAULT_OUT if args.network_set == "standard" else HARDER_OUT
+    args.out = args.out or default_out
     configs = [c.strip() for c in args.configs.split(",") if c.strip()]
     unknown = [c for c in configs if c not in CONFIGS]
     if unknown:
@@ -237,41 +437,46 @@ def main(argv: list[str] | None = None) -> int:
         data["clamp_sweep"] = clamp_sweep()
         atomic_write_text(args.out, json.dumps(data, indent=1) + "\n")
     if args.markdown_only or args.clamp_sweep:
-        write_markdown(data, args.out.with_suffix(".md"))
+        write_any_markdown(data, args.out.with_suffix(".md"))
         return 0
     from piratenav.hierarchy import build_registry
 
     registries = {"scripted": build_registry(learned=False), "learned": build_registry()}
-    by_seed = {n["seed"]: n for n in data["networks"]}
+    by_seed = {(n.get("set", "standard"), n["seed"]): n for n in data["networks"]}
     commands = data.setdefault("commands", [data["command"]] if data.get("command") else [])
     command = ("MUJOCO_GL=egl .venv/bin/python benchmarks/traverse_table.py "
                f"--networks {args.networks} --first-seed {args.first_seed}"
                + ("" if configs == list(CONFIGS) else f" --configs {','.join(configs)}")
                + (f" --top-policy {args.top_policy}" if args.top_policy else "")
-               + (f" --out {args.out}" if args.out != DEFAULT_OUT else ""))
+               + ("" if args.network_set == "standard"
+                  else f" --network-set {args.network_set}")
+               + (f" --out {args.out}" if args.out != default_out else ""))
     if command not in commands:
         commands.append(command)
     for i in range(args.networks):
         seed = args.first_seed + i
-        entry = by_seed.get(seed)
+        key = (args.network_set, seed)
+        entry = by_seed.get(key)
         if entry is not None and all(c in entry for c in configs):
             continue
         t0 = time.perf_counter()
-        entry = run_network(seed, registries, configs, entry, args.top_policy)
-        if seed not in by_seed:
-            by_seed[seed] = entry
+        entry = run_network(seed, registries, configs, entry, args.top_policy, args.network_set)
+        if key not in by_seed:
+            by_seed[key] = entry
             data["networks"].append(entry)
         print(f"network {seed}: {time.perf_counter() - t0:.0f} s", flush=True)
         data.update({
             "command": " && ".join(commands),
-            "first_seed": args.first_seed, "machine": machine(), "scenario": SCENARIO,
+            "machine": machine(),
+            **({"first_seed": args.first_seed, "scenario": SCENARIO}
+               if args.network_set == "standard" else
+               {"network_sets": {k: v for k, v in NETWORK_SETS.items() if k != "standard"}}),
             "wall_time_total": round(sum(r[c]["wall_time"] for r in data["networks"]
                                          for c in CONFIGS if c in r), 1),
-            "summary": {c: summarise(data["networks"], c) for c in CONFIGS
-                        if any(c in n for n in data["networks"])},
+            "summary": summaries(data["networks"]),
         })
         atomic_write_text(args.out, json.dumps(data, indent=1) + "\n")
-        write_markdown(data, args.out.with_suffix(".md"))
+        write_any_markdown(data, args.out.with_suffix(".md"))
     return 0
 
 
