@@ -117,8 +117,22 @@ def network_features(net: Any, config: NetworkConfig) -> dict[str, Any]:
         "reducers": kinds.count("reducer"), "tees": kinds.count("tee"),
         "route_reducers": on_route.count("reducer"), "route_tees": on_route.count("tee"),
         "route_corners": on_route.count("corner"), "route_elements": len(order),
+        "route_wide": round(sum(net.elements[k].ports[0].diameter > config.nominal_diameter
+                                + 1e-9 for k in order) / len(order), 2),
         "target": target,
     }
+
+
+def refresh_features(data: dict[str, Any]) -> None:
+    """Recompute the ``features`` of each network of a set other than ``standard`` (they are
+    a function of the set and the seed), so entries written by an older version gain new ones."""
+    from piratenav.apps.network import make_network
+
+    for n in data.get("networks", []):
+        if n.get("set", "standard") != "standard":
+            options = network_options(n["set"], n["seed"])
+            n["features"] = network_features(make_network(n["seed"], options),
+                                             NetworkConfig.from_options(**options))
 
 
 def failure_site(result: Any, network: Any) -> str | None:
@@ -312,6 +326,9 @@ FEATURE_ROWS: dict[str, Any] = {
     "reducers on the route": lambda f: str(min(f["route_reducers"], 2)).replace("2", "2+"),
     "tees on the route": lambda f: ("0–1" if f["route_tees"] <= 1 else
                                      "2–3" if f["route_tees"] <= 3 else "4+"),
+    "route in the wide pipe": lambda f: ("all" if f["route_wide"] >= 1.0 else
+                                          "half or more" if f["route_wide"] >= 0.5 else
+                                          "under half"),
     "loops": lambda f: str(f["loops"]),
 }
 
@@ -337,7 +354,8 @@ def write_sets_markdown(data: dict[str, Any], path: Path) -> None:
         lines.append(f"- `{name}`: " + ", ".join(f"{k}={v}" for k, v in opts.items()))
     lines += [
         "", "`harder`: the start pipe is always the wide pipe (p_wide_start 1.0); it stays wide "
-        "until a reducer narrows it (the generator has no whole-network wide option). Start: "
+        "until a reducer narrows it (the generator has no whole-network wide option; "
+        "`route in the wide pipe`: the share of the route's elements in it). Start: "
         "the start pipe's direction as drawn. Options: `scripted` = the scripted moves; "
         "`learned` = the shipped clamp-drive policy with the scripted fallback.", "",
         f"Reproduce: `{data.get('command', '')}`  ",
@@ -384,12 +402,13 @@ def write_sets_markdown(data: dict[str, Any], path: Path) -> None:
             f, r = n["features"], n[c]
             feats = (f"start {f['start']}, {'mitred' if f['sharp'] else 'smooth'}, reducers "
                      f"{f['route_reducers']}/{f['reducers']}, tees {f['route_tees']}/{f['tees']}"
-                     f", loops {f['loops']}")
+                     f", loops {f['loops']}, wide {f.get('route_wide', '?')}")
             w = r.get("where") or {}
             at = f"{r['failed_at']} (element {w.get('element')}, s = {w.get('s')} m)"
             lines.append(f"| {n['set']} | {n['seed']} | {c} | {feats} | {r['reason']} | "
                          f"{r['sim_time']} | {at} |")
-        lines += ["", "Reducers, tees: on the route / in the network."]
+        lines += ["", "Reducers, tees: on the route / in the network; wide: the share of the "
+                  "route in the wide pipe; s: the route arclength the front tip had reached."]
     else:
         lines.append("None.")
     atomic_write_text(path, "\n".join(lines) + "\n")
@@ -437,6 +456,10 @@ def main(argv: list[str] | None = None) -> int:
         data["clamp_sweep"] = clamp_sweep()
         atomic_write_text(args.out, json.dumps(data, indent=1) + "\n")
     if args.markdown_only or args.clamp_sweep:
+        if args.markdown_only and any(n.get("set", "standard") != "standard"
+                                      for n in data["networks"]):
+            refresh_features(data)
+            atomic_write_text(args.out, json.dumps(data, indent=1) + "\n")
         write_any_markdown(data, args.out.with_suffix(".md"))
         return 0
     from piratenav.hierarchy import build_registry
