@@ -452,13 +452,13 @@ def main(argv: list[str] | None = None) -> int:
     data: dict[str, Any] = {"networks": []}
     if args.out.exists():
         data = json.loads(args.out.read_text())
+        refresh_features(data)
     if args.clamp_sweep:
         data["clamp_sweep"] = clamp_sweep()
         atomic_write_text(args.out, json.dumps(data, indent=1) + "\n")
     if args.markdown_only or args.clamp_sweep:
         if args.markdown_only and any(n.get("set", "standard") != "standard"
                                       for n in data["networks"]):
-            refresh_features(data)
             atomic_write_text(args.out, json.dumps(data, indent=1) + "\n")
         write_any_markdown(data, args.out.with_suffix(".md"))
         return 0
