@@ -129,7 +129,7 @@ def refresh_features(data: dict[str, Any]) -> None:
     from piratenav.apps.network import make_network
 
     for n in data.get("networks", []):
-        if n.get("set", "standard") != "standard":
+        if "set" in n:
             options = network_options(n["set"], n["seed"])
             n["features"] = network_features(make_network(n["seed"], options),
                                              NetworkConfig.from_options(**options))
@@ -183,9 +183,10 @@ def run_config(name: str, net: Any, seed: int, registries: dict[str, Any],
 
 def run_network(seed: int, registries: dict[str, Any], configs: list[str],
                 out: dict[str, Any] | None = None, top_policy: Path | None = None,
-                network_set: str = "standard") -> dict[str, Any]:
+                network_set: str = "standard", tagged: bool | None = None) -> dict[str, Any]:
     """The configurations ``configs`` that ``out`` (the network's entry so far) lacks, on the
-    network of ``seed`` in ``network_set``."""
+    network of ``seed`` in ``network_set``; a new entry names its set and features when
+    ``tagged`` (default: for the sets other than ``standard``)."""
     from piratenav.apps.network import make_network
 
     options = network_options(network_set, seed)
@@ -193,7 +194,7 @@ def run_network(seed: int, registries: dict[str, Any], configs: list[str],
     if out is None:
         out = {"seed": seed, "elements": len(net.elements),
                "tees": sum(e.kind == "tee" for e in net.elements)}
-        if network_set != "standard":
+        if network_set != "standard" if tagged is None else tagged:
             out = {"set": network_set, **out,
                    "features": network_features(net, NetworkConfig.from_options(**options))}
     for name in configs:
@@ -225,7 +226,7 @@ def summaries(runs: list[dict[str, Any]]) -> dict[str, Any]:
         return {c: summarise(rs, c) for c in CONFIGS if any(c in n for n in rs)}
 
     sets = {n.get("set", "standard") for n in runs}
-    if sets <= {"standard"}:
+    if not any("set" in n for n in runs):
         return of(runs)
     return {s: of([n for n in runs if n.get("set", "standard") == s])
             for s in NETWORK_SETS if s in sets}
@@ -417,10 +418,18 @@ def write_sets_markdown(data: dict[str, Any], path: Path) -> None:
 def write_any_markdown(data: dict[str, Any], path: Path) -> None:
     """The table of a JSON file: by set (:func:`write_sets_markdown`) when it holds networks
     of sets other than ``standard``, else the configurations' table (:func:`write_markdown`)."""
-    if any(n.get("set", "standard") != "standard" for n in data.get("networks", [])):
+    if any("set" in n for n in data.get("networks", [])):
         write_sets_markdown(data, path)
     else:
         write_markdown(data, path)
+
+
+def repo_path(path: Path) -> str:
+    """``path`` relative to the repository when inside it (for the command recorded)."""
+    try:
+        return str(path.resolve().relative_to(ROOT))
+    except ValueError:
+        return str(path)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -445,6 +454,8 @@ def main(argv: list[str] | None = None) -> int:
                  f"{', '.join(NETWORK_SETS)}")
     default_out = DEFAULT_OUT if args.network_set == "standard" else HARDER_OUT
     args.out = args.out or default_out
+    #: results by network set (the standard set too, when written there)
+    sets_file = args.network_set != "standard" or args.out != DEFAULT_OUT
     configs = [c.strip() for c in args.configs.split(",") if c.strip()]
     unknown = [c for c in configs if c not in CONFIGS]
     if unknown:
@@ -457,8 +468,7 @@ def main(argv: list[str] | None = None) -> int:
         data["clamp_sweep"] = clamp_sweep()
         atomic_write_text(args.out, json.dumps(data, indent=1) + "\n")
     if args.markdown_only or args.clamp_sweep:
-        if args.markdown_only and any(n.get("set", "standard") != "standard"
-                                      for n in data["networks"]):
+        if args.markdown_only and any("set" in n for n in data["networks"]):
             atomic_write_text(args.out, json.dumps(data, indent=1) + "\n")
         write_any_markdown(data, args.out.with_suffix(".md"))
         return 0
@@ -473,7 +483,8 @@ def main(argv: list[str] | None = None) -> int:
                + (f" --top-policy {args.top_policy}" if args.top_policy else "")
                + ("" if args.network_set == "standard"
                   else f" --network-set {args.network_set}")
-               + (f" --out {args.out}" if args.out != default_out else ""))
+               + (f" --out {repo_path(args.out)}"
+                  if args.out.resolve() != default_out.resolve() else ""))
     if command not in commands:
         commands.append(command)
     for i in range(args.networks):
@@ -483,7 +494,8 @@ def main(argv: list[str] | None = None) -> int:
         if entry is not None and all(c in entry for c in configs):
             continue
         t0 = time.perf_counter()
-        entry = run_network(seed, registries, configs, entry, args.top_policy, args.network_set)
+        entry = run_network(seed, registries, configs, entry, args.top_policy, args.network_set,
+                            tagged=sets_file)
         if key not in by_seed:
             by_seed[key] = entry
             data["networks"].append(entry)
@@ -491,9 +503,8 @@ def main(argv: list[str] | None = None) -> int:
         data.update({
             "command": " && ".join(commands),
             "machine": machine(),
-            **({"first_seed": args.first_seed, "scenario": SCENARIO}
-               if args.network_set == "standard" else
-               {"network_sets": {k: v for k, v in NETWORK_SETS.items() if k != "standard"}}),
+            **({"network_sets": NETWORK_SETS} if sets_file else
+               {"first_seed": args.first_seed, "scenario": SCENARIO}),
             "wall_time_total": round(sum(r[c]["wall_time"] for r in data["networks"]
                                          for c in CONFIGS if c in r), 1),
             "summary": summaries(data["networks"]),

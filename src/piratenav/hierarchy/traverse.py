@@ -8,7 +8,8 @@ straight runs. For each run and bend the top level invokes, in order:
    to the target's far end); at the target the learned drive stops a few centimetres early
    and the scripted drive creeps to the end;
 2. ``rotate`` to the roll the bend asks for (subgoal: the roll angle, fig. 4.1), when the
-   robot is not already within 5° of it;
+   robot is not already within 5° of it — at the stop point: where the last turn left the
+   tip past it (bends closer together than the robot is long), ``back_up`` to it first;
 3. ``turn`` through the bend (subgoal: ``left``/``right`` where it names the outlet, else the
    Table 4.1 direction, §4.3.3; fig. 4.2).
 
@@ -322,6 +323,12 @@ class TopLevel:
         for attempt in range(self.retries + 1):
             rot = rotate_situation()
             if not ctl.roll_ok(float(rot.subgoal)):  # type: ignore[arg-type]
+                if ctl.tip_s > stop + 0.005:
+                    # the last turn left the tip past this bend's roll point (bends closer
+                    # than the robot is long): back to it, not rolling with the tip in the bend
+                    backed = self.invoke(self.back_up, Situation("back_up", stop))
+                    if not backed.ok:
+                        raise RunStopped(f"back_up {backed.reason}")
                 outcome, label, _ = self.choose("rotate", rot)
                 if not outcome.ok:
                     self.recover(min(stop, ctl.tip_s), outcome, label, attempt)
