@@ -14,7 +14,9 @@ already there are skipped) and ``results/traverse.md`` is rewritten from the JSO
         --configs learned-top/scripted/mean,learned-top/scripted/sampled
     .venv/bin/python benchmarks/traverse_table.py --markdown-only
 
-``--configs`` runs only the named configurations (default: all); a network already in the JSON
+``--configs`` runs only the named configurations (default: all but ``rules/scripted/roll-at-stop``,
+the rules backing up to a bend's stop point before they roll, ``run_hierarchy(roll_at_stop=True)``);
+a network already in the JSON
 gets the configurations it lacks, so rows added later run on the same networks as the rest.
 The learned top level is the shipped ``traverse`` policy (``--top-policy`` another model zip).
     MUJOCO_GL=egl .venv/bin/python benchmarks/traverse_table.py --clamp-sweep
@@ -65,7 +67,11 @@ CONFIGS: dict[str, tuple[str, str, bool, bool]] = {
     "learned-top/scripted/mean": ("learned", "scripted", True, True),
     "learned-top/scripted/sampled": ("learned", "scripted", True, False),
     "learned-top/learned/fallback/mean": ("learned", "learned", True, True),
+    "rules/scripted/roll-at-stop": ("rules", "scripted", True, True),
 }
+#: configuration -> further ``run_hierarchy`` keywords
+VARIANTS: dict[str, dict[str, Any]] = {"rules/scripted/roll-at-stop": {"roll_at_stop": True}}
+DEFAULT_CONFIGS = [c for c in CONFIGS if c not in VARIANTS]
 SCENARIO = {"segments": 5, "p_tee": 0.5, "p_transversal": 1.0}
 DEFAULT_OUT = ROOT / "results" / "traverse.json"
 HARDER_OUT = ROOT / "results" / "traverse_harder.json"
@@ -166,7 +172,8 @@ def run_config(name: str, net: Any, seed: int, registries: dict[str, Any],
 
     top, options, fallback, mean = CONFIGS[name]
     if top == "rules":
-        r = run_hierarchy(net, seed=seed, registry=registries[options], fallback=fallback)
+        r = run_hierarchy(net, seed=seed, registry=registries[options], fallback=fallback,
+                          **VARIANTS.get(name, {}))
     else:
         r = run_learned_top(net, top_policy or require_top_policy(), seed=seed,
                             options=options, fallback=fallback,  # type: ignore[arg-type]
@@ -297,6 +304,7 @@ def write_markdown(data: dict[str, Any], path: Path) -> None:
         where = ", ".join(f"{k} ×{v}" for k, v in sorted(s["failed_at"].items())) or "—"
         fb = "on/off (same)" if options == "scripted" else ("on" if fallback else "off")
         label = "rules" if top == "rules" else f"learned ({'mean' if mean else 'sampled'})"
+        label += " (roll at stop)" if name in VARIANTS else ""
         ref = summarise([n for n in ran if base in n], base)
         lines.append(
             f"| {label} | {options} | {fb} | {s['successes']}/{s['runs']} ({s['rate']:.0%}) | "
@@ -356,15 +364,17 @@ def write_sets_markdown(data: dict[str, Any], path: Path) -> None:
     lines += [
         "", "`harder`: the start pipe is always the wide pipe (p_wide_start 1.0); it stays wide "
         "until a reducer narrows it (the generator has no whole-network wide option; "
-        "`route in the wide pipe`: the share of the route's elements in it). Start: "
+        "`route in the wide pipe`: the share of the route's elements in it). `closed`: the "
+        "planned route (§5.2) runs from the start through the first tee to the target, the "
+        "last straight added, by the shorter way: it does not go round a loop. Start: "
         "the start pipe's direction as drawn. Options: `scripted` = the scripted moves; "
         "`learned` = the shipped clamp-drive policy with the scripted fallback.", "",
         f"Reproduce: `{data.get('command', '')}`  ",
         f"Machine: {data.get('machine', '')}; wall time of the runs "
         f"{data.get('wall_time_total', 0)} s.", "",
-        "| set | configuration | networks (seeds) | success | mean sim time (s) "
-        "| sim time per m (s/m) | recoveries | failures |",
-        "|---|---|---|---|---|---|---|---|",
+        "| set | configuration | networks (seeds) | route: elements, tees (mean) | success "
+        "| mean sim time (s) | sim time per m (s/m) | recoveries | failures |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for name in sets:
         ran_set = [n for n in runs if n.get("set") == name]
@@ -375,16 +385,22 @@ def write_sets_markdown(data: dict[str, Any], path: Path) -> None:
                 continue
             s = summarise(ran, c)
             where = ", ".join(f"{k} ×{v}" for k, v in sorted(s["failed_at"].items())) or "—"
+            route = [(n["features"]["route_elements"], n["features"]["route_tees"])
+                     for n in ran]
             lines.append(f"| {name} | {c} | {len(ran)} ({seeds[0]}–{seeds[-1]}) | "
+                         f"{sum(e for e, _ in route) / len(route):.1f}, "
+                         f"{sum(t for _, t in route) / len(route):.1f} | "
                          f"{s['successes']}/{s['runs']} ({s['rate']:.0%}) | "
                          f"{s['mean_sim_time_success']} | {s['sim_time_per_metre']} | "
                          f"{s['recoveries']} | {where} |")
-    lines += ["", "## By feature (all sets)", "",
+    lines += ["", "## By feature (the harder and closed sets)", "",
               "| feature | value | " + " | ".join(configs) + " |",
               "|---|---|" + "---|" * len(configs)]
     for feature, key in FEATURE_ROWS.items():
         groups: dict[str, list[dict[str, Any]]] = {}
         for n in runs:
+            if n.get("set", "standard") == "standard":
+                continue  # the harder sets' features only
             if "features" in n and (feature != "loops" or n.get("set") == "closed") and (
                     feature != "corners" or n.get("set") == "harder"):
                 groups.setdefault(key(n["features"]), []).append(n)
@@ -444,8 +460,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--markdown-only", action="store_true")
     ap.add_argument("--clamp-sweep", action="store_true",
                     help="only (re)measure the clamping range sweep into the JSON")
-    ap.add_argument("--configs", default=",".join(CONFIGS),
-                    help="comma-separated configurations to run (default: all)")
+    ap.add_argument("--configs", default=",".join(DEFAULT_CONFIGS),
+                    help="comma-separated configurations to run (default: all but "
+                         f"{', '.join(VARIANTS)})")
     ap.add_argument("--top-policy", type=Path, help="the learned top level's model zip "
                                                     "(default: the shipped traverse policy)")
     args = ap.parse_args(argv)
@@ -479,7 +496,7 @@ def main(argv: list[str] | None = None) -> int:
     commands = data.setdefault("commands", [data["command"]] if data.get("command") else [])
     command = ("MUJOCO_GL=egl .venv/bin/python benchmarks/traverse_table.py "
                f"--networks {args.networks} --first-seed {args.first_seed}"
-               + ("" if configs == list(CONFIGS) else f" --configs {','.join(configs)}")
+               + ("" if configs == DEFAULT_CONFIGS else f" --configs {','.join(configs)}")
                + (f" --top-policy {args.top_policy}" if args.top_policy else "")
                + ("" if args.network_set == "standard"
                   else f" --network-set {args.network_set}")

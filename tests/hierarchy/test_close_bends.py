@@ -1,6 +1,6 @@
 """Bends closer together than the robot is long: a turn leaves the front tip past the next
-bend's roll point, and the top level backs up to it before it rolls (no simulation: stand-in
-controller and options)."""
+bend's roll point; with ``roll_at_stop`` the top level backs up to it before it rolls, by
+default it rolls where it is (no simulation: stand-in controller and options)."""
 
 from __future__ import annotations
 
@@ -54,29 +54,32 @@ class Recorder(Option):
         return Outcome(True, self.name, 1)
 
 
-def _top(ctl: FakeCtl, calls: list[tuple[str, float]]) -> traverse.TopLevel:
+def _top(ctl: FakeCtl, calls: list[tuple[str, float]], roll_at_stop: bool
+         ) -> traverse.TopLevel:
     opts = {n: Recorder(n, calls) for n in ("clamp_drive", "rotate", "turn")}
     reg = Registry(opts, dict(opts), {}, learned=False)
     top = traverse.TopLevel(OptionContext(ctl, np.random.default_rng(0)),  # type: ignore[arg-type]
-                            reg)
+                            reg, roll_at_stop=roll_at_stop)
     top.back_up = Recorder("back_up", calls)  # type: ignore[assignment]
     return top
 
 
-@pytest.mark.parametrize(("tip", "rolled", "expected"), [
+@pytest.mark.parametrize(("tip", "rolled", "roll_at_stop", "expected"), [
     # the last turn ended 0.047 m into this bend (seed 30007 of the harder set): back up first
-    (1.997, False, [("back_up", 1.997), ("rotate", 1.91), ("turn", 1.91)]),
+    (1.997, False, True, [("back_up", 1.997), ("rotate", 1.91), ("turn", 1.91)]),
+    # by default: roll where the turn left the robot
+    (1.997, False, False, [("rotate", 1.997), ("turn", 1.997)]),
     # at the roll point already: roll there
-    (1.91, False, [("rotate", 1.91), ("turn", 1.91)]),
+    (1.91, False, True, [("rotate", 1.91), ("turn", 1.91)]),
     # past it but rolled right: no back-up, the turn starts where the robot is
-    (1.997, True, [("turn", 1.997)]),
+    (1.997, True, True, [("turn", 1.997)]),
 ])
-def test_the_roll_for_a_bend_happens_at_its_roll_point(
-        monkeypatch: pytest.MonkeyPatch, tip: float, rolled: bool,
+def test_where_the_roll_for_a_close_bend_happens(
+        monkeypatch: pytest.MonkeyPatch, tip: float, rolled: bool, roll_at_stop: bool,
         expected: list[tuple[str, float]]) -> None:
     monkeypatch.setattr(traverse, "subgoal_of", lambda network, bend: "right")
     calls: list[tuple[str, float]] = []
-    top = _top(FakeCtl(tip, rolled), calls)
+    top = _top(FakeCtl(tip, rolled), calls, roll_at_stop)
     top.turn(bend=None, stop=1.91, s_next=2.51, s_from=1.65)  # type: ignore[arg-type]
     assert calls == expected
     assert top.recoveries == 0

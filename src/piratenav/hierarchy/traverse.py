@@ -8,8 +8,9 @@ straight runs. For each run and bend the top level invokes, in order:
    to the target's far end); at the target the learned drive stops a few centimetres early
    and the scripted drive creeps to the end;
 2. ``rotate`` to the roll the bend asks for (subgoal: the roll angle, fig. 4.1), when the
-   robot is not already within 5° of it — at the stop point: where the last turn left the
-   tip past it (bends closer together than the robot is long), ``back_up`` to it first;
+   robot is not already within 5° of it, where the last turn left it — which may be past the
+   stop point when bends lie closer together than the robot is long; with ``roll_at_stop``
+   the top level backs up to the stop point first;
 3. ``turn`` through the bend (subgoal: ``left``/``right`` where it names the outlet, else the
    Table 4.1 direction, §4.3.3; fig. 4.2).
 
@@ -184,10 +185,12 @@ class TopLevel:
     ``fallback``: a learned option that fails may hand over to its scripted version (counted
     in ``fallbacks``); without it the top level backs up and retries the learned option.
     ``retries``: back-up/retry recoveries per drive or turn before the run ends with the
-    option's failure (counted in ``recoveries``)."""
+    option's failure (counted in ``recoveries``). ``roll_at_stop``: a rotate whose tip the
+    last turn left past the bend's stop point backs up to it first (default: it rolls there,
+    and backs up only when that fails)."""
 
     def __init__(self, ctx: OptionContext, registry: Registry, *, fallback: bool = True,
-                 retries: int = 2) -> None:
+                 retries: int = 2, roll_at_stop: bool = False) -> None:
         self.ctx = ctx
         self.registry = registry
         self.log: list[OptionRun] = []
@@ -197,6 +200,7 @@ class TopLevel:
         self.substitutes = 0
         self.fallback_allowed = fallback
         self.retries = retries
+        self.roll_at_stop = roll_at_stop
         self.back_up = BackUp()
 
     @property
@@ -323,7 +327,7 @@ class TopLevel:
         for attempt in range(self.retries + 1):
             rot = rotate_situation()
             if not ctl.roll_ok(float(rot.subgoal)):  # type: ignore[arg-type]
-                if ctl.tip_s > stop + 0.005:
+                if self.roll_at_stop and ctl.tip_s > stop + 0.005:
                     # the last turn left the tip past this bend's roll point (bends closer
                     # than the robot is long): back to it, not rolling with the tip in the bend
                     backed = self.invoke(self.back_up, Situation("back_up", stop))
@@ -371,7 +375,8 @@ def run_hierarchy(network: PipeNetwork, *, target: int | None = None, seed: int 
                   on_frame: FrameCallback | None = None, frame_every: int = 4,
                   config: ScriptedConfig | None = None, robot: RobotConfig | None = None,
                   start_roll: float | None = None, window: WindowConfig | None = None,
-                  fallback: bool = True, retries: int = 2) -> HierarchyResult:
+                  fallback: bool = True, retries: int = 2,
+                  roll_at_stop: bool = False) -> HierarchyResult:
     """Traverse ``network`` from its start port to the far end of ``target`` (default: the last
     straight added, §5.2) with the top level over the options of ``registry`` (default
     :func:`~piratenav.hierarchy.options.build_registry`: the shipped policies where an adapter
@@ -381,8 +386,8 @@ def run_hierarchy(network: PipeNetwork, *, target: int | None = None, seed: int 
     does (same seed, same start), then the generator of the learned options' action noise.
     ``max_sim_time`` defaults to 60 s plus 60 s per bend; ``on_frame(world)`` runs every
     ``frame_every`` control steps of 0.01 s. ``window``: simulate only the pipe near the
-    robot (long networks; default: the whole network). ``fallback`` and ``retries``: see
-    :class:`TopLevel`. A network with a pipe outside the robot's clamping range is refused
+    robot (long networks; default: the whole network). ``fallback``, ``retries`` and ``roll_at_stop``:
+    see :class:`TopLevel`. A network with a pipe outside the robot's clamping range is refused
     before anything runs (:func:`~piratenav.robot.clamping.check_clamping_range`).
     """
     t_wall = time.perf_counter()
@@ -392,7 +397,8 @@ def run_hierarchy(network: PipeNetwork, *, target: int | None = None, seed: int 
     ctl, roll, rng = start_run(network, order, seed, start_roll, robot, config, max_sim_time,
                                on_frame, frame_every, window)
     noise = np.random.default_rng(int(rng.integers(2**63)))
-    top = TopLevel(OptionContext(ctl, noise), registry, fallback=fallback, retries=retries)
+    top = TopLevel(OptionContext(ctl, noise), registry, fallback=fallback, retries=retries,
+                   roll_at_stop=roll_at_stop)
     reason = top.run()
     return HierarchyResult(
         success=reason == "reached target", reason=reason, sim_time=ctl.time,
