@@ -386,8 +386,8 @@ def run_hierarchy(network: PipeNetwork, *, target: int | None = None, seed: int 
     does (same seed, same start), then the generator of the learned options' action noise.
     ``max_sim_time`` defaults to 60 s plus 60 s per bend; ``on_frame(world)`` runs every
     ``frame_every`` control steps of 0.01 s. ``window``: simulate only the pipe near the
-    robot (long networks; default: the whole network). ``fallback``, ``retries`` and ``roll_at_stop``:
-    see :class:`TopLevel`. A network with a pipe outside the robot's clamping range is refused
+    robot (long networks; default: the whole network). ``fallback``, ``retries`` and
+    ``roll_at_stop``: see :class:`TopLevel`. A network with a pipe outside the robot's clamping range is refused
     before anything runs (:func:`~piratenav.robot.clamping.check_clamping_range`).
     """
     t_wall = time.perf_counter()
