@@ -390,7 +390,7 @@ def write_sets_markdown(data: dict[str, Any], path: Path) -> None:
             lines.append(f"| {name} | {c} | {len(ran)} ({seeds[0]}–{seeds[-1]}) | "
                          f"{sum(e for e, _ in route) / len(route):.1f}, "
                          f"{sum(t for _, t in route) / len(route):.1f} | "
-                         f"{s['successes']}/{s['runs']} ({s['rate']:.0%}) | "
+                         f"{s['successes']}/{s['runs']} ({s['rate']:.1%}) | "
                          f"{s['mean_sim_time_success']} | {s['sim_time_per_metre']} | "
                          f"{s['recoveries']} | {where} |")
     lines += ["", "## By feature (the harder and closed sets)", "",
