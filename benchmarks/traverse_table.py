@@ -378,11 +378,11 @@ def write_sets_markdown(data: dict[str, Any], path: Path) -> None:
     ]
     for name in sets:
         ran_set = [n for n in runs if n.get("set") == name]
-        seeds = sorted(n["seed"] for n in ran_set)
         for c in configs:
             ran = [n for n in ran_set if c in n]
             if not ran:
                 continue
+            seeds = sorted(n["seed"] for n in ran)
             s = summarise(ran, c)
             where = ", ".join(f"{k} ×{v}" for k, v in sorted(s["failed_at"].items())) or "—"
             route = [(n["features"]["route_elements"], n["features"]["route_tees"])
