@@ -393,6 +393,9 @@ def write_sets_markdown(data: dict[str, Any], path: Path) -> None:
                          f"{s['successes']}/{s['runs']} ({s['rate']:.1%}) | "
                          f"{s['mean_sim_time_success']} | {s['sim_time_per_metre']} | "
                          f"{s['recoveries']} | {where} |")
+    if "standard" in sets:
+        lines += ["", "The standard set's other configurations, on the same seeds: "
+                  "`results/traverse.md`."]
     lines += ["", "## By feature (the harder and closed sets)", "",
               "| feature | value | " + " | ".join(configs) + " |",
               "|---|---|" + "---|" * len(configs)]
