@@ -95,8 +95,11 @@ def test_the_straight_is_driven_by_the_learned_policy_to_the_end(registry: Regis
 
 def test_a_corner_is_a_learned_drive_maybe_a_roll_the_turn_and_a_learned_drive(
         registry: Registry) -> None:
-    # eight straights after the corner: room for the learned drive once the robot is clear
-    result = run_hierarchy(preset("corner", lead_out=8), seed=0, registry=registry)
+    # eight straights after the corner: room for the learned drive once the robot is clear. A
+    # horizontal corner: climbing straight up out of a corner the learned drive is marginal
+    # (it falls for some start rolls, and which ones differs between CPUs' floating point),
+    # and this test is about the order of options, not that policy's climb
+    result = run_hierarchy(preset("corner", lead_out=8, rotation=1), seed=0, registry=registry)
     assert result.success and result.fallbacks == 0
     seq = result.sequence()
     assert seq[0] == "clamp_drive(learned)" and seq.count("turn(scripted)") == 1

@@ -46,8 +46,10 @@ def test_straight_mesh(frame, d, length) -> None:
 
 
 @FAST
-@given(frames(), diameters, st.booleans(), st.floats(0.55, 2.5))
+@given(frames(), diameters, st.booleans(), st.floats(0.65, 2.5))
 def test_other_meshes(frame, d, sharp, factor) -> None:
+    # bend radii above 0.6 d, as NetworkConfig requires of smooth corners (more than half the
+    # wide pipe): at 0.55 d the wall's outer surface meets itself on the inside of the bend
     start, travel, other = frame
     r = d / 2
     red = element_mesh(make_reducer(0, start, travel, 0.2, d, 1.2 * d))
