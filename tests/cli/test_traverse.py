@@ -90,3 +90,15 @@ def test_the_demo_and_the_scripted_run_refuse_an_out_of_range_network_too(tmp_pa
     preset("straight", wide=True, config=NetworkConfig(nominal_diameter=0.12)).save(path)
     assert "clamping range" in assert_one_line_error(
         run("scripted", "--network", str(path)), "diameter")
+
+
+def test_traverse_video_of_a_short_run(tmp_path: Path, capsys: pytest.CaptureFixture[str]
+                                       ) -> None:
+    import imageio.v3 as iio
+
+    net = preset("straight").save(tmp_path / "straight.json")
+    video = tmp_path / "traverse.gif"
+    main(["traverse", str(net), "--max-sim-time", "1", "--video", str(video), "--frame-every",
+          "20", "--json"])
+    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["sim_time"] <= 1.1
+    assert iio.imread(video).shape[0] >= 3

@@ -45,3 +45,22 @@ def test_short_run_maps_the_first_tee(network_file: Path, tmp_path: Path,
     kinds = [n["kind"] for n in data["map"]["nodes"]]
     assert kinds == ["end", "tee"]
     assert json.loads(out.read_text())["format"] == "piratenav.map"
+
+
+def test_video_of_a_short_run(network_file: Path, tmp_path: Path,
+                              capsys: pytest.CaptureFixture[str]) -> None:
+    import imageio.v3 as iio
+
+    video = tmp_path / "explore.gif"
+    assert main(["explore", str(network_file), "--max-sim-time", "1", "--video", str(video),
+                 "--frame-every", "20", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["sim_time"] <= 1.1
+    frames = iio.imread(video)
+    assert frames.ndim == 4 and frames.shape[0] >= 3 and frames.shape[-1] == 3
+
+
+def test_bad_video_path_is_refused_before_running(network_file: Path, tmp_path: Path,
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["explore", str(network_file), "--video", str(tmp_path / "v.txt")]) == 2
+    assert "--video" in capsys.readouterr().err
+

@@ -5,10 +5,13 @@ shipped ``piratenav/Explore-v0`` policy choosing the outlets, §4.5; ``--top ran
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 from pathlib import Path
 from typing import Any
 
+from piratenav.cli.args import positive_int
+from piratenav.cli.traverse import video_recorder
 from piratenav.errors import InputError
 
 
@@ -28,9 +31,18 @@ def _cmd_explore(args: argparse.Namespace) -> int:
         from piratenav.missions.explore_env import require_explore_policy
 
         require_explore_policy()  # before loading anything: one line when none ships
+    if args.video is not None:
+        from piratenav.sim.render import check_video_path
+
+        check_video_path(args.video)
     net = PipeNetwork.load(args.network)
-    result, topo = run_explore(net, seed=args.seed, max_sim_time=args.max_sim_time,
-                               drift=args.drift, top=args.top, policy=args.policy)
+    hook = video_recorder(args.video, args.frame_every)
+    if hook is not None:
+        hook.status(f"explore ({args.top})")
+    with hook if hook is not None else contextlib.nullcontext():
+        result, topo = run_explore(net, seed=args.seed, max_sim_time=args.max_sim_time,
+                                   drift=args.drift, top=args.top, policy=args.policy,
+                                   on_frame=hook, frame_every=args.frame_every)
     if args.map is not None:
         topo.save(args.map)
     if args.png is not None:
@@ -65,5 +77,8 @@ def add_parsers(sub: Any, parser_class: type[argparse.ArgumentParser]) -> None:
                    help="odometry drift (m per m driven; default exact)")
     p.add_argument("--map", type=Path, help="map JSON to write (piratenav.map)")
     p.add_argument("--png", type=Path, help="draw the map over the true network")
+    p.add_argument("--video", type=Path, help="write a video of the run (.mp4 or .gif)")
+    p.add_argument("--frame-every", type=positive_int, default=10,
+                   help="record a frame every N control steps of 0.01 s (10)")
     p.add_argument("--json", action="store_true", help="one JSON object as the last line")
     p.set_defaults(func=_cmd_explore)

@@ -4,6 +4,7 @@ the top level of §4.1/§4.4 over the options (:func:`piratenav.hierarchy.run_hi
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 from pathlib import Path
 from typing import Any
@@ -37,6 +38,41 @@ def traverse_summary(result: Any, top: str, options: str, fallback: bool) -> dic
     }
 
 
+def video_recorder(path: Path | None, frame_every: int) -> Any:
+    """The annotated video of a run (:class:`~piratenav.apps.video.VideoRecorder`, twice real
+    time: a frame every ``frame_every`` control steps of 0.01 s), or None without ``path``."""
+    if path is None:
+        return None
+    from piratenav.apps.video import VideoRecorder
+    from piratenav.sim.render import check_rendering, video_settings
+
+    check_rendering()
+    return VideoRecorder(path, video_settings(fps=max(1, round(100 / frame_every / 2.0))))
+
+
+def _run(args: argparse.Namespace, net: Any, hook: Any) -> Any:
+    from piratenav.hierarchy import build_registry, run_hierarchy
+    from piratenav.hierarchy.traverse_env import require_top_policy
+
+    if args.top == "learned":
+        from piratenav.hierarchy.traverse_env import run_learned_top
+
+        result = run_learned_top(net, require_top_policy(), seed=args.seed, target=args.to,
+                                 options=args.options, fallback=not args.no_fallback,
+                                 max_sim_time=args.max_sim_time, on_frame=hook,
+                                 frame_every=args.frame_every, deterministic=not args.sample)
+    else:
+        registry = build_registry(learned=args.options == "learned")
+        if hook is not None:
+            from piratenav.apps.video import narrate
+
+            registry = narrate(registry, hook)
+        result = run_hierarchy(net, target=args.to, seed=args.seed, registry=registry,
+                               max_sim_time=args.max_sim_time, on_frame=hook,
+                               frame_every=args.frame_every, fallback=not args.no_fallback)
+    return result
+
+
 def _cmd_traverse(args: argparse.Namespace) -> int:
     from piratenav.hierarchy.traverse_env import require_top_policy
     from piratenav.pipes.network import PipeNetwork
@@ -56,28 +92,9 @@ def _cmd_traverse(args: argparse.Namespace) -> int:
         if not 0 <= args.to < len(net.elements) or net.elements[args.to].kind != "straight":
             raise InputError("--to", f"must be a straight element of the network (0-"
                                      f"{len(net.elements) - 1}), got {args.to}")
-    from piratenav.hierarchy import build_registry, run_hierarchy
-
-    hook = None
-    if args.video is not None:
-        from piratenav.sim.render import VideoHook, check_rendering
-
-        check_rendering()
-        hook = VideoHook()
-    if args.top == "learned":
-        from piratenav.hierarchy.traverse_env import run_learned_top
-
-        result = run_learned_top(net, require_top_policy(), seed=args.seed, target=args.to,
-                                 options=args.options, fallback=not args.no_fallback,
-                                 max_sim_time=args.max_sim_time, on_frame=hook,
-                                 frame_every=args.frame_every, deterministic=not args.sample)
-    else:
-        registry = build_registry(learned=args.options == "learned")
-        result = run_hierarchy(net, target=args.to, seed=args.seed, registry=registry,
-                               max_sim_time=args.max_sim_time, on_frame=hook,
-                               frame_every=args.frame_every, fallback=not args.no_fallback)
-    if hook is not None:
-        hook.save(args.video, fps=max(1, round(100 / args.frame_every / 2.0)))
+    hook = video_recorder(args.video, args.frame_every)
+    with hook if hook is not None else contextlib.nullcontext():
+        result = _run(args, net, hook)
     summary = traverse_summary(result, args.top, args.options, not args.no_fallback)
     print_result(args.json, summary,
                  f"{'success' if result.success else 'failed'}: {result.reason}; "
