@@ -23,8 +23,6 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
-import os
-import platform
 import shutil
 import sys
 import time
@@ -46,18 +44,6 @@ NET_ARCH = [32, 32]
 TRAIN_MAX_SIM_TIME = 300.0
 
 
-def _machine() -> str:
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}"
-
-
 def train(args: argparse.Namespace) -> None:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -71,6 +57,7 @@ def train(args: argparse.Namespace) -> None:
     from stable_baselines3.common.callbacks import BaseCallback
 
     from piratenav.missions.explore_env import ExploreEnv
+    from piratenav.rl.train import machine
 
     env = ExploreEnv(max_sim_time=args.max_sim_time)
     # a resumed call draws other networks: the env's seed moves on with the episodes
@@ -115,7 +102,7 @@ def train(args: argparse.Namespace) -> None:
                            "timesteps": int(model.num_timesteps) - start_steps,
                            "wall_time": round(time.perf_counter() - t0, 1)})
     state.update(ppo=PPO_KWARGS, net_arch=NET_ARCH, train_max_sim_time=args.max_sim_time,
-                 seed=args.seed, machine=_machine())
+                 seed=args.seed, machine=machine())
     state_path.write_text(json.dumps(state, indent=1))
     print(f"{state['timesteps']} decisions, {len(state['episodes'])} episodes, "
           f"{state['wall_time']} s of training in all", flush=True)

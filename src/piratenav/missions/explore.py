@@ -148,42 +148,30 @@ class FrontierExplorer:
         junction with an unexplored outlet (0: ``port`` is unexplored; None: none that way)."""
         if node.ports.get(port, 0) is None:
             return 0.0
-        nxt = self.map.edge_from(node, port)
-        if nxt is None:
+        if self.map.edge_from(node, port) is None:
             return None
-        queue = [(float(np.linalg.norm(nxt[0].position - node.position)), 0, nxt[0].id, nxt[1])]
-        tie = 0
-        done: set[tuple[int, Dir]] = set()
-        while queue:
-            cost, _, nid, ent = heapq.heappop(queue)
-            if (nid, ent) in done:
-                continue
-            done.add((nid, ent))
-            n = self.map.nodes[nid]
-            opts = self._options(n, ent)
-            if any(n.ports[p] is None for p in opts):
-                return cost
-            for p in opts:
-                far = self.map.edge_from(n, p)
-                assert far is not None
-                tie += 1
-                heapq.heappush(queue, (cost + float(np.linalg.norm(far[0].position - n.position)),
-                                       tie, far[0].id, far[1]))
-        return None
+        found = self._nearest_unexplored(node, [port])
+        return None if found is None else found[0]
 
     def choose(self, node: MapNode, entry: Dir) -> Dir | None:
         """The outlet to take at ``node`` (None: nothing left to explore that can be reached)."""
         first = [p for p in self._options(node, entry) if node.ports[p] is None]
         if first:
             return first[0]
-        # shortest way on the map to a junction with an unexplored outlet
-        queue: list[tuple[float, int, int, Dir, Dir | None]] = []
+        found = self._nearest_unexplored(node, self._options(node, entry))
+        return None if found is None else found[1]
+
+    def _nearest_unexplored(self, node: MapNode, ports: list[Dir]) -> tuple[float, Dir] | None:
+        """(length, first port) of the shortest way on the map that leaves ``node`` by one of
+        ``ports`` (all mapped) and ends at a junction with an unexplored outlet (Dijkstra's
+        search; no turning back, never into the pipe to the start port)."""
+        queue: list[tuple[float, int, int, Dir, Dir]] = []
         tie = 0
-        for p in self._options(node, entry):
+        for p in ports:
             nxt = self.map.edge_from(node, p)
             assert nxt is not None
-            cost = float(np.linalg.norm(nxt[0].position - node.position))
-            heapq.heappush(queue, (cost, tie, nxt[0].id, nxt[1], p))
+            heapq.heappush(queue, (float(np.linalg.norm(nxt[0].position - node.position)), tie,
+                                   nxt[0].id, nxt[1], p))
             tie += 1
         done: set[tuple[int, Dir]] = set()
         while queue:
@@ -194,7 +182,7 @@ class FrontierExplorer:
             n = self.map.nodes[nid]
             opts = self._options(n, ent)
             if any(n.ports[p] is None for p in opts):
-                return first_step
+                return cost, first_step
             for p in opts:
                 nxt = self.map.edge_from(n, p)
                 assert nxt is not None
