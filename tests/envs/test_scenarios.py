@@ -87,3 +87,18 @@ def test_static_scenario_reuses_one_world() -> None:
     for seed in (1, 2, 3):
         env.reset(seed=seed)
         assert env.world is world
+
+
+def test_enter_turn_aligned_start_roll_is_the_turns_within_the_noise() -> None:
+    env, ss = specs(TURN, start_roll="aligned")
+    rng = np.random.default_rng(2)
+    for spec in ss[:40]:
+        net = build_network(spec)
+        episode = env.sample_episode(net, spec, rng)
+        want = turn_roll(net, episode.goal.bend, episode.goal.port)
+        error = (episode.start.roll - want + np.pi) % (2 * np.pi) - np.pi
+        assert abs(error) <= np.radians(10.0) + 1e-9
+    _, random_ss = specs(TURN)
+    episode = env.sample_episode(build_network(random_ss[0]), random_ss[0],
+                                 np.random.default_rng(3))
+    assert episode.start.element is None and episode.start.s == 0.0

@@ -35,6 +35,11 @@ tip, the six wheels and the front tip, their coordinates along the incoming axis
 target's axis measured from the junction — where each part of the robot is in the turn. The
 thesis's observation (camera, joints, goal) leaves that to the image.
 
+Start roll (``start_roll``): ``random`` by default (uniform, as in the thesis: the policy must
+roll as well as turn); ``aligned`` starts at the roll the turn asks for, give or take
+``roll_noise`` — the hand-over from the top level's rotate option, which rolls the robot before
+every turn (§4.1), so the policy learns the turn alone.
+
 Curriculum (§4.3.4, ``curriculum``; all on the static horizontal tee unless ``static`` says
 otherwise): ``facing`` — the robot starts inside the tee, bent into the goal outlet (front tip
 just past the turn's arc, apex wheels on the inner wall); ``between`` — straight, front tip 3 cm
@@ -153,6 +158,13 @@ class EnterTurnConfig(DriveConfig):
     #: §5.3.3/§6.6.1: transversal tees in later experiments; longitudinal selectable.
     tee_orientation: Literal["transversal", "longitudinal", "random"] = "transversal"
     curriculum: Curriculum = "none"
+    #: The start roll of curriculum ``none``: ``random`` (uniform, the thesis's task: rolling is
+    #: part of it) or ``aligned`` — the roll the turn asks for (the apex wheels towards the
+    #: target outlet, :func:`~piratenav.envs.scenarios.turn_roll`) within ±``roll_noise``: what
+    #: the top level's rotate option hands the turn over with (§4.1).
+    start_roll: Literal["random", "aligned"] = "random"
+    #: The ``aligned`` start's roll error bound (rad), drawn uniformly.
+    roll_noise: float = Field(default=math.radians(10.0), ge=0.0, le=math.pi / 2)
     #: Append the map state (module doc, :data:`MAP_STATE_FIELDS`) to ``state``.
     map_state: bool = False
     #: A static configuration of fig. 5.4 (a preset name) instead of random networks (§5.3.3).
@@ -380,6 +392,9 @@ class EnterTurnEnv(PirateEnv[EnterTurnConfig]):
                                  travel_in(network, bend)))
             s = along - BETWEEN_GAP - tip_ahead_of_roll(self.world_robot, diameter)
             start = StraightStart(before, s, turn_roll(network, bend, port) + side * np.pi / 2)
+        elif c.start_roll == "aligned":
+            error = float(rng.uniform(-c.roll_noise, c.roll_noise))
+            start = StraightStart(None, 0.0, turn_roll(network, bend, port) + error)
         else:
             start = StraightStart(None, 0.0, roll)
         kind = network.elements[bend].kind
