@@ -1,6 +1,8 @@
 """DAgger for the learned top level (Ross, Gordon & Bagnell 2011; §4.4): rounds of roll-outs of
 the current top level in ``piratenav/Traverse-v0`` (scripted options), every visited state
 labelled with the rules walker's decision, aggregated with everything before and re-cloned.
+``--agent enter-turn`` runs the same rounds for EnterTurn-v0, labelled by the per-step scripted
+turn (:class:`piratenav.envs.expert.EnterTurnExpert`); give its env and model as ``--set``.
 
 Round r (1…``--rounds``): ``piratenav demos traverse --dagger-policy LEARNER --aggregate PREV
 --seed FIRST+r−1 --episodes N`` into ``OUT/round-r/demos`` (the learner: ``--policy`` in round
@@ -32,8 +34,8 @@ from typing import Any
 
 from piratenav.io import atomic_write_text
 
-#: The card's training: scripted options.
-SETS = ["env.options=scripted"]
+#: Default overrides per agent (the top level's card: scripted options).
+SETS = {"traverse": ["env.options=scripted"], "enter-turn": []}
 
 
 def _done_demos(folder: Path, episodes: int) -> bool:
@@ -57,14 +59,14 @@ def _sets(items: list[str]) -> list[str]:
 
 
 def run_round(r: int, learner: Path, previous: Path, out: Path, episodes: int, beta: float,
-              seed: int, sets: list[str]) -> dict[str, Any]:
+              seed: int, sets: list[str], agent: str = "traverse") -> dict[str, Any]:
     """Record and clone DAgger round ``r`` (``sets``: ``--set`` items, the ``env.`` ones for
     both commands); its entry of ``dagger.json``."""
     demos, run = out / f"round-{r}" / "demos", out / f"round-{r}" / "bc"
-    record = ["demos", "traverse", "--dagger-policy", str(learner), "--aggregate", str(previous),
+    record = ["demos", agent, "--dagger-policy", str(learner), "--aggregate", str(previous),
               "--beta", f"{beta:g}", "--seed", str(seed), "--episodes", str(episodes),
               "--out", str(demos), *_sets([s for s in sets if s.startswith("env.")])]
-    clone = ["train", "traverse", "--demos", str(demos), "--timesteps", "0", *_sets(sets),
+    clone = ["train", agent, "--demos", str(demos), "--timesteps", "0", *_sets(sets),
              "--out", str(run), "--no-progress"]
     if not _done_demos(demos, episodes):
         shutil.rmtree(demos, ignore_errors=True)
@@ -99,6 +101,9 @@ def _reasons(manifest: dict[str, Any], r: int) -> dict[str, int]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--agent", choices=sorted(SETS), default="traverse",
+                    help="traverse (labels: the rules walker) or enter-turn (labels: the "
+                         "per-step scripted turn, piratenav.envs.expert)")
     ap.add_argument("--demos", type=Path, required=True,
                     help="the walker's demonstrations the first learner was cloned from")
     ap.add_argument("--policy", type=Path, required=True, help="round 1's learner (model zip)")
@@ -118,7 +123,7 @@ def main(argv: list[str] | None = None) -> int:
                            "beta": args.beta, "rounds": []}
     for r in range(1, args.rounds + 1):
         entry = run_round(r, learner, previous, args.out, args.episodes, args.beta,
-                          args.first_seed + r - 1, SETS + args.set)
+                          args.first_seed + r - 1, SETS[args.agent] + args.set, args.agent)
         log["rounds"].append(entry)
         atomic_write_text(args.out / "dagger.json", json.dumps(log, indent=1) + "\n")
         print(f"round {r}: learner reached {entry['learner_success_rate']:.0%} of "

@@ -62,10 +62,17 @@ RECIPES: dict[str, dict[str, Any]] = {
                "demos": 100,
                "overrides": {**_FINE_TUNE, "ppo.log_std_init": -2.3, "ppo.ent_coef": 0.0}},
     # the operator's controls replay only with a servo-held clamp joint and all six wheels
-    "enter-turn": {"env": {"randomize": True, "action_space": "12", "forced_clamp": False,
-                           "tee_orientation": "random"},
+    # (signed: the follow-the-leader pushes with wheel 4 backward); the start rolled as the
+    # rotate option leaves it; the map's view of the turn; the previous action hidden against
+    # cloning's copycat shortcut; the narrow noise of back-turn; a state MLP (the map state
+    # says where the robot is in the turn) wide enough to fit the operator's phases
+    "enter-turn": {"env": {"randomize": True, "action_space": "12-signed", "forced_clamp": False,
+                           "tee_orientation": "random", "start_roll": "aligned",
+                           "map_state": True, "observe_previous_action": False},
                    "demos": 100, "demo_attempts": 400,
-                   "overrides": {**_FINE_TUNE, "bc.epochs": 20, "policy.model": "old-cnn"}},
+                   "overrides": {**_FINE_TUNE, "policy.model": "state-mlp",
+                                 "policy.mlp_hidden": [256, 256], "bc.epochs": 60,
+                                 "ppo.log_std_init": -2.3, "ppo.ent_coef": 0.0}},
 }
 
 
@@ -105,7 +112,10 @@ def command_line(config: Any) -> str:
     base = make_config(config.agent).flat()
     flat = config.flat()
     skip = {"train.demos", "train.seed", "train.timesteps", "train.n_envs"}
-    sets = " ".join(f"--set {k}={json.dumps(v) if not isinstance(v, str) else v}"
+    def value(v: Any) -> str:
+        return v if isinstance(v, str) else json.dumps(v, separators=(",", ":"))
+
+    sets = " ".join(f"--set {k}={value(v)}"
                     for k, v in flat.items() if k not in skip and base.get(k) != v)
     demos = Path(str(config.train.demos))
     if demos.is_absolute() and demos.is_relative_to(ROOT):

@@ -97,7 +97,7 @@ def test_enter_turn_aligned_start_roll_is_the_turns_within_the_noise() -> None:
         episode = env.sample_episode(net, spec, rng)
         want = turn_roll(net, episode.goal.bend, episode.goal.port)
         error = (episode.start.roll - want + np.pi) % (2 * np.pi) - np.pi
-        assert abs(error) <= np.radians(10.0) + 1e-9
+        assert abs(error) <= np.radians(4.0) + 1e-9
     _, random_ss = specs(TURN)
     episode = env.sample_episode(build_network(random_ss[0]), random_ss[0],
                                  np.random.default_rng(3))

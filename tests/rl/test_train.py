@@ -259,6 +259,18 @@ def test_policies_use_fused_adam_with_ppo_eps() -> None:
     assert kwargs["features_extractor_kwargs"]["precision"] == "bfloat16"
 
 
+def test_state_mlp_hidden_layers_are_configurable() -> None:
+    from piratenav.rl.config import PolicyConfig
+    from piratenav.rl.policies import policy_spec
+
+    _, kwargs = policy_spec(PolicyConfig(model="state-mlp"))
+    assert kwargs["net_arch"] == {"pi": [64, 64], "vf": [64, 64]}
+    _, kwargs = policy_spec(PolicyConfig(model="state-mlp", mlp_hidden=(256, 128, 32)))
+    assert kwargs["net_arch"] == {"pi": [256, 128, 32], "vf": [256, 128, 32]}
+    with pytest.raises(InputError, match="policy.mlp_hidden"):
+        make_config("enter-turn", {"policy.mlp_hidden": []})
+
+
 def test_training_vec_env_steps_its_last_env_in_process_like_subprocesses() -> None:
     """With two envs, the last steps in this process: the same observations, rewards, dones and
     infos as SB3's SubprocVecEnv of the same envs, episode ends and resets included."""

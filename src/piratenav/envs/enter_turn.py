@@ -163,8 +163,9 @@ class EnterTurnConfig(DriveConfig):
     #: target outlet, :func:`~piratenav.envs.scenarios.turn_roll`) within ±``roll_noise``: what
     #: the top level's rotate option hands the turn over with (§4.1).
     start_roll: Literal["random", "aligned"] = "random"
-    #: The ``aligned`` start's roll error bound (rad), drawn uniformly.
-    roll_noise: float = Field(default=math.radians(10.0), ge=0.0, le=math.pi / 2)
+    #: The ``aligned`` start's roll error bound (rad), drawn uniformly: inside the rotate
+    #: option's 5° tolerance (§4.2), so a turn never starts with a roll move of its own.
+    roll_noise: float = Field(default=math.radians(4.0), ge=0.0, le=math.pi / 2)
     #: Append the map state (module doc, :data:`MAP_STATE_FIELDS`) to ``state``.
     map_state: bool = False
     #: A static configuration of fig. 5.4 (a preset name) instead of random networks (§5.3.3).

@@ -36,7 +36,7 @@ import json
 import math
 import typing
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import Field, ValidationError, field_validator, model_serializer, model_validator
 
@@ -116,6 +116,9 @@ class PolicyConfig(FrozenModel):
     #: Arithmetic of the CNNs' convolutions. ``bfloat16`` runs them under CPU autocast (AMX /
     #: AVX-512-BF16 kernels where the CPU has them), the rest of the model in float32.
     cnn_precision: Literal["float32", "bfloat16"] = "float32"
+    #: Hidden layers of the state MLP's actor and critic (each its own stack of tanh layers).
+    mlp_hidden: tuple[Annotated[int, Field(ge=8, le=1024)], ...] = Field(
+        default=(64, 64), min_length=1, max_length=4)
 
 
 class TrainConfig(FrozenModel):

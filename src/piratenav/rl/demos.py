@@ -301,6 +301,37 @@ def record_top_episode(env: Any, seed: int, model: Any = None, beta: float = 0.0
             return rec
 
 
+def record_turn_episode(env: Any, seed: int, model: Any, beta: float = 0.0) -> Recording:
+    """DAgger for EnterTurn-v0: reset ``env`` (unwrapped) with ``seed`` and step it with the
+    learner ``model``'s mean action, every visited observation labelled with the action of the
+    per-step scripted turn (:class:`~piratenav.envs.expert.EnterTurnExpert`) in that state;
+    with probability ``beta`` a step executes the label instead (``executed``: what ran)."""
+    from piratenav.envs.expert import EnterTurnExpert
+
+    expert = EnterTurnExpert(env)
+    rec = Recording()
+    coin = np.random.default_rng(seed)
+    obs, _ = env.reset(seed=seed)
+    expert.reset()
+    while True:
+        label = expert.action()
+        action = label
+        if not (beta > 0.0 and coin.random() < beta):
+            action = np.asarray(model.predict(obs, deterministic=True)[0],
+                                dtype=np.float32).reshape(-1)
+        rec.executed.append(action)
+        rec.obs.append(obs)
+        rec.actions.append(label)
+        obs, reward, terminated, truncated, info = env.step(action)
+        rec.rewards.append(float(reward))
+        if terminated or truncated:
+            rec.success = bool(info.get("success", False))
+            rec.ended_by = "success" if rec.success else (
+                "wrong target" if info.get("wrong_target") else
+                str(info.get("failure") or ("time limit" if truncated else "ended")))
+            return rec
+
+
 def replay(env: Any, seed: int, actions: np.ndarray) -> bool:
     """Whether ``actions`` through ``env.step`` from ``seed`` succeed."""
     env.reset(seed=seed)
@@ -372,8 +403,12 @@ def record_demos(agent: str, episodes: int, out: str | Path, seed: int = 0,
         while len(new) < episodes and k < attempts:
             s = demo_seed(seed, k)
             k += 1
-            rec = record_top_episode(env, s, model, beta) if top else \
-                record_episode(env, s, noise, noise_fraction)
+            if top:
+                rec = record_top_episode(env, s, model, beta)
+            elif model is not None:
+                rec = record_turn_episode(env, s, model, beta)
+            else:
+                rec = record_episode(env, s, noise, noise_fraction)
             if model is None and (not rec.success or not rec.actions):
                 if log is not None:
                     log(f"attempt {k}: seed {s} not kept ({rec.ended_by or 'no steps'})")
@@ -384,13 +419,18 @@ def record_demos(agent: str, episodes: int, out: str | Path, seed: int = 0,
             row: dict[str, Any] = {"file": name, "seed": s, "steps": len(actions),
                                    "return": round(float(sum(rec.rewards)), 3)}
             if model is not None:
-                executed = np.stack(rec.executed).astype(int)
+                executed = np.stack(rec.executed)
                 row |= {"replay_success": True, "learner_success": rec.success,
-                        "ended_by": rec.ended_by, "agreement": round(float(np.mean(
-                            np.all(executed == actions.astype(int), axis=1))), 4)}
+                        "ended_by": rec.ended_by}
+                if top:
+                    row["agreement"] = round(float(np.mean(np.all(
+                        executed.astype(int) == actions.astype(int), axis=1))), 4)
+                    said = f"agrees with the walker in {100 * row['agreement']:.0f}%"
+                else:
+                    row["label_error"] = round(float(np.mean(np.abs(executed - actions))), 4)
+                    said = f"mean |action - label| {row['label_error']:.3f}"
                 msg = (f"roll-out {len(new) + 1}/{episodes}: seed {s}, {len(actions)} steps, "
-                       f"learner {rec.ended_by}, agrees with the walker in "
-                       f"{100 * row['agreement']:.0f}%")
+                       f"learner {rec.ended_by}, {said}")
             else:
                 row["replay_success"] = ok = True if top else replay(env, s,
                                                                      np.stack(rec.executed))
@@ -419,9 +459,10 @@ def _dagger_model(agent: str, policy: str | Path | None, beta: float,
             raise InputError("--dagger-policy", "--aggregate and --beta belong to a DAgger "
                                                 "recording; give --dagger-policy MODEL.zip")
         return None
-    if agent != TOP_LEVEL.agent:
-        raise InputError("--dagger-policy", f"DAgger labels with the rules walker: only for "
-                                            f"{TOP_LEVEL.agent}, not {agent}")
+    if agent not in (TOP_LEVEL.agent, "enter-turn"):
+        raise InputError("--dagger-policy", f"DAgger labels with the rules walker "
+                                            f"({TOP_LEVEL.agent}) or the per-step scripted "
+                                            f"turn (enter-turn), not {agent}")
     if not 0.0 <= beta <= 1.0:
         raise InputError("--beta", f"must be within [0, 1], got {beta}")
     if not Path(policy).is_file():

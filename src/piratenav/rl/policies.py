@@ -13,8 +13,8 @@ to ship with a model).
   layer (128 ReLU units, ``net_arch``) directly.
 * **LSTM**: the new CNN's extractor (goal joined at its output), then sb3-contrib
   RecurrentPPO's LSTM (``lstm_hidden_size``) and one 128-unit ReLU layer.
-* **state MLP** (the top level's, not the thesis's): the scaled ``state`` alone, then two
-  64-unit tanh hidden layers for the actor and the critic each.
+* **state MLP** (the top level's, not the thesis's): the scaled ``state`` alone, then
+  ``mlp_hidden`` (default two 64-unit) tanh hidden layers for the actor and the critic each.
 
 The thesis gives no strides; both convolutions use stride 2 (and no padding), which keeps the
 flattened map at 1 690 (old) and 6 860 (new) features — the new map is ~4× the old, the
@@ -168,7 +168,8 @@ def policy_spec(config: PolicyConfig, log_std_init: float = 0.0) -> tuple[Any, d
     """SB3 policy name and ``policy_kwargs`` for a :class:`PolicyConfig`."""
     if config.model == "state-mlp":
         return "MultiInputPolicy", {
-            "features_extractor_class": StateMLP, "net_arch": {"pi": [64, 64], "vf": [64, 64]},
+            "features_extractor_class": StateMLP,
+            "net_arch": {"pi": list(config.mlp_hidden), "vf": list(config.mlp_hidden)},
             "activation_fn": nn.Tanh, "log_std_init": log_std_init,
             "optimizer_kwargs": dict(OPTIMIZER_KWARGS)}
     if config.model == "old-cnn":

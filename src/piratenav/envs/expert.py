@@ -1,0 +1,169 @@
+"""The scripted turn as a per-step policy of EnterTurn-v0: an expert that labels any state.
+
+The scripted operator (:meth:`~piratenav.control.turning.TurningController.steer`) runs its own
+control loop and remembers which phase of the turn it is in, so it can only demonstrate whole
+episodes from their start. :class:`EnterTurnExpert` reads the phase off the robot's pose
+instead, with the operator's own thresholds and joint rules, and returns the action of the
+task's action space that the operator would command in that phase — so it can label the states
+a learner visits (DAgger: Ross et al., 2011), not only the states the operator visits:
+
+* **drive through** (a smooth corner or an outlet straight on, which the operator drives through
+  clamped) and **approach** (until the operator's approach stop, ``exit_offset − turn_radius``
+  before the junction): both V's in the standard clamp, V's symmetric, all wheels forward at
+  ``drive_speed`` (``slow_speed`` over the last ``slow_distance``);
+* **follow-the-leader** (until the back V's wheel 2 is ``push_margin`` into the outlet's side):
+  the back V clamped and symmetric; each front joint turns its section towards the planned turn
+  path one section length ahead (:meth:`~piratenav.control.turning.TurningController._lead_front`);
+  the wheels push at ``push_speed`` (wheel 4, on the outer wall, backward);
+* **clamp the front**: the front V's centred clamp in the outlet, its sections along the outlet's
+  axis; wheels stopped; for the operator's clamp time and settling wait;
+* **pull**: the back half follows the path backwards
+  (:meth:`~piratenav.control.turning.TurningController._trail_back`), the front V holds its
+  clamp, all wheels drive at ``pull_speed`` (wheel 1 backward) — until the task ends with the
+  front V held in the outlet (``success_rule=held``).
+
+The phases only move on (a clamp that shifts the back V a little does not send the expert back
+to pushing), so the expert keeps the phase it reached and the time it reached it. Written for curriculum ``none`` with
+``start_roll=aligned`` (no roll moves: the rotate option has rolled the robot) and the drive
+action spaces without a forced clamp (``forced_clamp=false``: every joint a servo setpoint).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from piratenav.control import ScriptedConfig, ScriptedController
+from piratenav.control.moves import posture
+from piratenav.control.turning import turn_path
+from piratenav.envs.actions import joint_ranges
+from piratenav.errors import InputError
+from piratenav.pipes.route import plan_scripted_route, route_line
+from piratenav.robot import names as N
+
+__all__ = ["EnterTurnExpert"]
+
+
+class EnterTurnExpert:
+    """Labels of the scripted turn for the current state of an EnterTurn-v0 env (module doc).
+    Call :meth:`reset` after every ``env.reset``; :meth:`action` reads the world and changes
+    nothing in it."""
+
+    def __init__(self, env: object, config: ScriptedConfig | None = None) -> None:
+        from piratenav.envs.enter_turn import EnterTurnEnv
+
+        unwrapped = getattr(env, "unwrapped", env)
+        if not isinstance(unwrapped, EnterTurnEnv):
+            raise InputError("env", f"the expert labels EnterTurn-v0, not {type(unwrapped)}")
+        c = unwrapped.config
+        if c.forced_clamp or c.curriculum != "none" or c.start_roll != "aligned":
+            raise InputError("env", "the expert needs forced_clamp=false, curriculum=none and "
+                                    "start_roll=aligned")
+        self.env = unwrapped
+        self.cfg = config or ScriptedConfig()
+        self.ctl: ScriptedController | None = None
+
+    def reset(self) -> None:
+        """Plan the route through the episode's target outlet on the env's new world."""
+        env = self.env
+        network = env.world.network
+        order = plan_scripted_route(network, goal=int(env.episode.goal.direction))[0]
+        self.ctl = ScriptedController(env.world, route_line(network, order), self.cfg)
+        self.bend = self.ctl.route.bends[0]
+        self.roll_target = float(self.ctl.targets[N.ROLL_INDEX])
+        self._phase, self._since = 0, float(env.world.data.time)
+        self._front: dict[int, float] = {}
+
+    PHASES = ("drive", "approach", "follow", "clamp front", "pull")
+
+    def _geometric_phase(self) -> int:
+        ctl, bend, cfg = self._ctl(), self.bend, self.cfg
+        if not ctl.needs_steering(bend):
+            return 0
+        a_stop = cfg.exit_offset - cfg.turn_radius - 0.01
+        stop = ctl._approach_stop(bend, lambda: float(ctl.turn_coords(bend, ctl.tip())[0]),
+                                  a_stop)
+        if not stop():
+            return 1
+        a_end = min(-bend.diameter / 2.0 - cfg.push_margin, cfg.exit_offset - cfg.turn_radius)
+        if ctl.turn_coords(bend, ctl.wheel_pos(2))[0] < a_end:
+            return 2
+        return 3
+
+    def phase(self) -> str:
+        """The phase of the turn now (module doc): the furthest one the pose has reached this
+        episode — the operator's phases only move on — and ``pull`` once the front has had the
+        operator's clamp time and settling wait to clamp."""
+        now = float(self.env.world.data.time)
+        k = max(self._phase, self._geometric_phase())
+        if k == 3 and now - self._since >= self.cfg.clamp_time + 0.2 and self._phase >= 3:
+            k = 4
+        if k != self._phase:
+            self._phase, self._since = k, now
+            if k == 3:
+                ctl, bend, robot = self._ctl(), self.bend, self.env.world.robot
+                e = ctl._e(bend.diameter)
+                h3 = float(np.clip(-(ctl.turn_coords(bend, ctl.wheel_pos(3))[0]), -e, e))
+                self._front = posture(robot, e, h3, "front", robot.clamp_overbend)
+        return self.PHASES[self._phase]
+
+    def action(self) -> np.ndarray:
+        """The normalised action the scripted turn commands now (clipped to [−1, 1])."""
+        ctl, bend, cfg, robot = self._ctl(), self.bend, self.cfg, self.env.world.robot
+        q = ctl.q()
+        phase = self.phase()
+        targets = np.zeros(6)
+        targets[N.ROLL_INDEX] = self.roll_target
+        wheels = np.zeros(6)
+        if phase in ("drive", "approach"):
+            e = ctl._e()
+            for k, v in posture(robot, e, -e, "both", robot.clamp_overbend).items():
+                targets[k] = v
+            targets[1] = -0.5 * q[0]  # symmetric V's, as the forced clamp keeps them
+            targets[3] = targets[5] = -0.5 * q[4]
+            tip_a = float(ctl.turn_coords(bend, ctl.tip())[0])
+            left = (cfg.exit_offset - cfg.turn_radius - 0.01) - tip_a
+            slow = phase == "approach" and left <= cfg.slow_distance
+            wheels[:] = cfg.slow_speed if slow else cfg.drive_speed
+            return self._normalised(targets, wheels)
+        e = ctl._e(bend.diameter)
+        if phase == "pull":
+            path = turn_path(e - cfg.wall_gap, cfg.turn_radius, cfg.exit_offset)
+            ctl._trail_back(bend, path)
+            for k in (0, 1, 3):
+                targets[k] = ctl.targets[k]
+            for k in (4, 5):
+                targets[k] = self._front[k]
+            wheels[:] = cfg.pull_speed * np.array([1.0, -1.0, 1.0, 1.0, 1.0, 1.0])
+            return self._normalised(targets, wheels)
+        eb = ctl._e()
+        for k, v in posture(robot, eb, -eb, "back", robot.clamp_overbend).items():
+            targets[k] = v
+        targets[1] = -0.5 * q[0]
+        if phase == "follow":
+            path = turn_path(e - cfg.wall_gap, cfg.turn_radius, cfg.exit_offset)
+            lengths = (robot.link_length, robot.link_length,
+                       robot.head_length + robot.body_radius)
+            ctl._lead_front(bend, path, lengths)
+            for k in N.FRONT_JOINT_INDICES:
+                targets[k] = ctl.targets[k]
+            wheels[:] = cfg.push_speed * np.array([1.0, 1.0, 1.0, 1.0, -1.0, 1.0])
+        else:
+            for k, v in self._front.items():
+                targets[k] = v
+            targets[3] = ctl.heading(bend, 2) - (math.pi / 2.0 - self._front[3])
+        return self._normalised(targets, wheels)
+
+    def _normalised(self, targets: np.ndarray, wheels: np.ndarray) -> np.ndarray:
+        amap = self.env.task.action_map
+        robot = self.env.world.robot
+        ranges = joint_ranges(robot)
+        out = [targets[N.JOINT_INDEX[j]] / ranges[N.JOINT_INDEX[j]] for j in amap.servo_joints]
+        out += list(np.asarray(wheels)[list(amap.wheels)] / robot.wheel_max_speed)
+        return np.clip(np.asarray(out, dtype=np.float32), -1.0, 1.0)
+
+    def _ctl(self) -> ScriptedController:
+        if self.ctl is None:
+            raise RuntimeError("EnterTurnExpert.reset() after env.reset() first")
+        return self.ctl
