@@ -120,7 +120,10 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     learner, previous = args.policy, args.demos
     log: dict[str, Any] = {"demos": str(args.demos), "policy": str(args.policy),
-                           "beta": args.beta, "rounds": []}
+                           "beta": args.beta, "agent": args.agent,
+                           "command": "python benchmarks/dagger_traverse.py " + " ".join(
+                               sys.argv[1:] if argv is None else argv),
+                           "rounds": []}
     for r in range(1, args.rounds + 1):
         entry = run_round(r, learner, previous, args.out, args.episodes, args.beta,
                           args.first_seed + r - 1, SETS[args.agent] + args.set, args.agent)

@@ -222,6 +222,17 @@ def cmd_ship(agent: str, args: argparse.Namespace) -> dict[str, Any]:
     sampled = _eval(agent, model, args.episodes, TEST_SEED, False, args.workers)
     selection = json.loads((out / "selection.json").read_text()) \
         if (out / "selection.json").exists() else None
+    dagger = None
+    if args.dagger_log:
+        log = json.loads(Path(args.dagger_log).read_text())
+        used = [r for r in log["rounds"] if Path(r["model"]) == model]
+        last = used[0]["round"] if used else len(log["rounds"])
+        dagger = {"command": log.get("command"), "demos": log["demos"], "policy": log["policy"],
+                  "rounds": [{k: r[k] for k in ("round", "episodes", "decisions",
+                                                "learner_success_rate", "aggregate_episodes",
+                                                "aggregate_decisions", "rollout_wall_time",
+                                                "clone_wall_time")}
+                             for r in log["rounds"] if r["round"] <= last]}
     card = {
         "agent": agent,
         "env_id": config.env_id,
@@ -242,6 +253,7 @@ def cmd_ship(agent: str, args: argparse.Namespace) -> dict[str, Any]:
         "seed": config.train.seed,
         "training": summarise(rows) if rows else None,
         "selection": selection,
+        "dagger": dagger,
         "eval_env": eval_env(agent),
         "eval_mean": mean,
         "eval_sampled": sampled,
@@ -329,6 +341,21 @@ def card_md(card: dict[str, Any]) -> str:
         f"and action space (`piratenav demos`{noisy}): {d.get('episodes')} of "
         f"{d.get('attempts')} tried (operator success {_pct(d.get('operator_success_rate'))}; "
         f"{_pct(d.get('replay_success_rate'))} of them also succeed replayed through `env.step`).")
+    dg = card.get("dagger")
+    if dg:
+        rounds = dg["rounds"]
+        lines.append(
+            f"   Then **DAgger** (Ross, Gordon & Bagnell 2011), {len(rounds)} rounds "
+            f"(`benchmarks/dagger_traverse.py --agent {agent}`): each rolls the current clone "
+            f"out with its mean action on {rounds[0]['episodes']} fresh training-side "
+            "scenarios, labels every state it visits with the per-step scripted turn "
+            "(`piratenav.envs.expert.EnterTurnExpert`), adds them to everything before and "
+            "clones again. The learner's own success on its roll-outs, round by round: "
+            + ", ".join(_pct(r["learner_success_rate"]) for r in rounds)
+            + f"; the last aggregate holds {rounds[-1]['aggregate_episodes']} episodes, "
+            f"{rounds[-1]['aggregate_decisions']:,} labelled steps; "
+            f"{sum(r['rollout_wall_time'] + r['clone_wall_time'] for r in rounds) / 60:.1f} min "
+            "of roll-outs and cloning.")
     lines.append(
         f"2. Behaviour cloning of their actions ({card['config']['bc']['epochs']} epochs, "
         "log-likelihood of the operator's action under the policy's Gaussian; the value head "
@@ -359,8 +386,10 @@ def card_md(card: dict[str, Any]) -> str:
     lines += ["", "```", f"python benchmarks/ship_policy.py {agent} demos"
               + (f" --noise {noise['std']:g} --noise-fraction {noise['fraction']:g}"
                  if noise.get("std") else ""),
-              f"python benchmarks/ship_policy.py {agent} train", 
-              f"python benchmarks/ship_policy.py {agent} select",
+              f"python benchmarks/ship_policy.py {agent} train"]
+    if dg and dg.get("command"):
+        lines += [dg["command"]]
+    lines += [f"python benchmarks/ship_policy.py {agent} select",
               f"python benchmarks/ship_policy.py {agent} ship",
               "# the same by hand:", card["command"], card["eval_command"], "```", ""]
     return "\n".join(lines)
@@ -386,6 +415,8 @@ def main() -> None:
     parser.add_argument("--ship-dir", help="ship into this folder (default: the package's "
                         "policies/AGENT)")
     parser.add_argument("--timesteps", type=int, help="PPO steps (default: the recipe's)")
+    parser.add_argument("--dagger-log", help="ship: the dagger.json of the DAgger rounds the "
+                        "model comes from (benchmarks/dagger_traverse.py), for the card")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="train: a config field on top of the recipe (repeatable)")
     parser.add_argument("--episodes", type=int, default=200)

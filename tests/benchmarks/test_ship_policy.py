@@ -35,3 +35,28 @@ def test_demos_clone_select_ship_card(tmp_path: Path) -> None:
     assert card["demos"]["episodes"] == 1 and card["timesteps"] == 0
     text = (ship / "card.md").read_text()
     assert "mean action" in text and "piratenav train back-turn --demos" in text
+
+
+def test_card_of_a_dagger_model_names_its_rounds() -> None:
+    sys.path.insert(0, str(SCRIPT.parent))
+    import ship_policy
+
+    rounds = [{"round": r, "episodes": 20, "decisions": 3000, "learner_success_rate": s,
+               "aggregate_episodes": 100 + 20 * r, "aggregate_decisions": 20000 + 3000 * r,
+               "rollout_wall_time": 60.0, "clone_wall_time": 90.0}
+              for r, s in ((1, 0.45), (2, 0.7))]
+    rate = {"success_rate": 0.9, "wrong_target_rate": 0.0, "episodes": 2, "seed": 0,
+            "episode_seeds": "2k+1"}
+    card = {"agent": "enter-turn", "env_id": "piratenav/EnterTurn-v0",
+            "recipe": ship_policy.RECIPES["enter-turn"], "eval_mean": rate,
+            "eval_sampled": rate, "baselines": {"rows": {}},
+            "demos": {"episodes": 100, "attempts": 100, "operator_success_rate": 1.0,
+                      "replay_success_rate": 0.8},
+            "config": {"bc": {"epochs": 60}}, "timesteps": 0, "wall_time": 60.0,
+            "machine": "test", "flat_config": {}, "command": "piratenav train enter-turn",
+            "eval_command": "piratenav eval enter-turn",
+            "dagger": {"command": "python benchmarks/dagger_traverse.py --agent enter-turn",
+                       "demos": "d", "policy": "p", "rounds": rounds}}
+    text = ship_policy.card_md(card)
+    assert "**DAgger**" in text and "2 rounds" in text and "45.0%, 70.0%" in text
+    assert "python benchmarks/dagger_traverse.py --agent enter-turn" in text

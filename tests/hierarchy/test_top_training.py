@@ -223,5 +223,5 @@ def test_a_dagger_round_aggregates_the_earlier_demonstrations(demos: Path, tmp_p
     assert main(["demos", "rotate", "--episodes", "1", "--out", str(tmp_path / "r3"),
                  "--dagger-policy", str(path)]) == 2
     assert capsys.readouterr().err.strip() == (
-        "piratenav: error: --dagger-policy: DAgger labels with the rules walker: only for "
-        "traverse, not rotate")
+        "piratenav: error: --dagger-policy: DAgger labels with the rules walker (traverse) "
+        "or the per-step scripted turn (enter-turn), not rotate")

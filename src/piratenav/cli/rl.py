@@ -107,11 +107,12 @@ def _cmd_demos(args: argparse.Namespace) -> int:
     n = len(manifest["episodes"])
     if args.dagger_policy is not None:
         last = manifest["dagger"]["rounds"][-1]
+        labeller = "the walker" if args.agent == "traverse" else "the per-step scripted turn"
         print_result(args.json, {k: v for k, v in manifest.items() if k != "episodes"} | {
             "recorded": n, "out": str(args.out)},
                      f"{args.agent}: DAgger round {last['round']}: {last['episodes']} roll-outs "
-                     f"of {args.dagger_policy} ({last['decisions']} decisions labelled by the "
-                     f"walker, the learner reached the target in "
+                     f"of {args.dagger_policy} ({last['decisions']} decisions labelled by "
+                     f"{labeller}, the learner reached the target in "
                      f"{100 * last['learner_success_rate']:.0f}%); {n} episodes in {args.out}")
         return 0
     print_result(args.json, {k: v for k, v in manifest.items() if k != "episodes"} | {
@@ -222,13 +223,14 @@ def add_parsers(sub: Any, parser_class: type[argparse.ArgumentParser]) -> None:
                     help="override an env option (repeatable)")
     add_noise_options(de)
     de.add_argument("--dagger-policy", type=Path, metavar="MODEL.zip",
-                    help="traverse: DAgger, roll out this top level and label the states it "
-                         "visits with the walker's decisions (every episode kept)")
+                    help="DAgger (traverse, enter-turn): roll out this policy and label the "
+                         "states it visits with the rules walker's decisions (traverse) or the "
+                         "per-step scripted turn's actions (enter-turn); every episode kept")
     de.add_argument("--beta", type=float, default=0.0,
-                    help="DAgger: the share of steps that execute the walker's decision "
+                    help="DAgger: the share of steps that execute the label "
                          "(default 0: the learner's alone)")
     de.add_argument("--aggregate", type=Path, metavar="DIR",
-                    help="DAgger: copy DIR's episodes (the walker's, earlier rounds) first")
+                    help="DAgger: copy DIR's episodes (the operator's, earlier rounds) first")
     de.add_argument("--json", action="store_true", help="last line: one JSON object")
     de.set_defaults(func=_cmd_demos)
 

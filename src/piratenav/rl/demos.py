@@ -64,6 +64,13 @@ states are the ones the learner drifts into. ``--aggregate DIR`` copies an earli
 episodes (the walker's demonstrations, earlier rounds) first, so ``train --demos`` clones the
 aggregate; the manifest's ``dagger`` entry lists the rounds (policy, β, seed, episodes, decisions, the
 learner's own success on them) and keeps the walker's recording's figures.
+
+DAgger for enter-turn works the same way with another labeller: the operator cannot be asked
+what it would do in a state it did not reach itself (it remembers its phase), so the labels come
+from :class:`~piratenav.envs.expert.EnterTurnExpert`, the same turn as a per-step policy that
+reads its phase off the pose (:func:`record_turn_episode`; the env must be the aligned,
+servo-clamped task the expert is written for). Each row records the mean absolute difference
+between the executed and the labelled action (``label_error``).
 """
 
 from __future__ import annotations
