@@ -228,3 +228,19 @@ def test_the_learned_top_levels_env_runs_the_learned_halves_apart(registry: Regi
     # the untrained enter-turn stalls: the step ran it and reports the failure
     assert not terminated and info["option"] == "enter_turn"
     assert env.top.ctl.ticks > ticks and obs["state"][-1] == 0.0
+
+
+def test_a_shipped_policy_whose_card_says_not_in_hierarchy_stays_scripted(
+        monkeypatch: pytest.MonkeyPatch, policies: dict[str, Path | None]) -> None:
+    from piratenav import policies as shipped
+
+    real_card = shipped.card
+    monkeypatch.setattr(shipped, "available",
+                        lambda: ["back-turn", "clamp-drive", "enter-turn"])
+    monkeypatch.setattr(shipped, "card", lambda agent: {"in_hierarchy": False}
+                        if agent == "enter-turn" else real_card(agent))
+    reg = build_registry()
+    assert isinstance(reg["turn"], ScriptedTurn)
+    assert "enter-turn policy does not beat the scripted move" in reg.why["turn"]
+    given = build_registry(policies={"enter-turn": policies["enter-turn"]})
+    assert isinstance(given["turn"], LearnedTurn)  # a path given: used

@@ -681,11 +681,17 @@ def build_registry(*, learned: bool = True, available: list[str] | None = None,
                    specs: dict[str, OptionSpec] | None = None) -> Registry:
     """Pick each option: learned when ``learned``, an adapter is written and its policies are
     available (``available``: default :func:`piratenav.policies.available`; ``policies``:
-    model paths by agent, default the shipped ones), otherwise scripted."""
+    model paths by agent, default the shipped ones), otherwise scripted. A shipped policy whose
+    card says ``"in_hierarchy": false`` (measured worse than the scripted move inside the
+    hierarchy) is used only when its path is given in ``policies``."""
     from piratenav import policies as shipped
 
     have = set(shipped.available() if available is None else available)
     paths: dict[str, Path | None] = dict(policies or {})
+    # a shipped policy whose card says it does not beat the scripted move in the hierarchy
+    # stays out of it unless its path is given
+    held_back = {a for a in have if a not in paths and available is None
+                 and not shipped.card(a).get("in_hierarchy", True)}
     have |= {a for a, p in paths.items() if p is not None}
     options: dict[str, Option] = {}
     scripted: dict[str, Option] = {}
@@ -700,6 +706,11 @@ def build_registry(*, learned: bool = True, available: list[str] | None = None,
         elif missing:
             options[name] = scripted[name]
             why[name] = f"scripted: no shipped policy for {', '.join(missing)}"
+        elif held_back & set(spec.agents):
+            options[name] = scripted[name]
+            why[name] = (f"scripted: the shipped {', '.join(sorted(held_back & set(spec.agents)))}"
+                         " policy does not beat the scripted move (its card: in_hierarchy "
+                         "false)")
         else:
             options[name] = spec.learned(paths)
             models = getattr(options[name], "models", {})
