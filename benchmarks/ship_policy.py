@@ -380,6 +380,15 @@ def card_md(card: dict[str, Any]) -> str:
             f"(evaluation seed {sel['seed']}) among the cloned start and the checkpoints: "
             + ", ".join(f"{r['timesteps']:,} steps {_pct(r['success_mean'])}"
                         for r in sel["rows"]) + ".")
+    if "in_hierarchy" in card:
+        lines += ["", "## In the hierarchy", "",
+                  ("The top level's option uses this policy." if card["in_hierarchy"] else
+                   "The top level's option does **not** use this policy by default "
+                   "(`\"in_hierarchy\": false`): there it does worse than the scripted move. "
+                   "Give its path to `build_registry(policies=...)`, or run "
+                   "`benchmarks/traverse_table.py --configs rules/every-learned/fallback`, to "
+                   "drive with it.")
+                  + (f" {card['hierarchy_note']}" if card.get("hierarchy_note") else "")]
     lines += ["", "| parameter | value |", "|---|---|"]
     for k, v in card["flat_config"].items():
         lines.append(f"| `{k}` | `{v}` |")
@@ -400,6 +409,11 @@ def cmd_card(agent: str, args: argparse.Namespace) -> dict[str, Any]:
 
     ship = Path(args.ship_dir) if args.ship_dir else policy_dir(agent)
     card = json.loads((ship / "card.json").read_text())
+    if args.in_hierarchy is not None:
+        card["in_hierarchy"] = args.in_hierarchy == "yes"
+        if args.hierarchy_note:
+            card["hierarchy_note"] = args.hierarchy_note
+        (ship / "card.json").write_text(json.dumps(card, indent=1) + "\n")
     (ship / "card.md").write_text(card_md(card))
     return {"card": str(ship / "card.md")}
 
@@ -415,6 +429,11 @@ def main() -> None:
     parser.add_argument("--ship-dir", help="ship into this folder (default: the package's "
                         "policies/AGENT)")
     parser.add_argument("--timesteps", type=int, help="PPO steps (default: the recipe's)")
+    parser.add_argument("--in-hierarchy", choices=("yes", "no"),
+                        help="card: whether the top level's option uses this policy (no: it "
+                             "does worse than the scripted move there; measure with "
+                             "benchmarks/traverse_table.py)")
+    parser.add_argument("--hierarchy-note", help="card: the measurement behind --in-hierarchy")
     parser.add_argument("--dagger-log", help="ship: the dagger.json of the DAgger rounds the "
                         "model comes from (benchmarks/dagger_traverse.py), for the card")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",

@@ -68,10 +68,13 @@ CONFIGS: dict[str, tuple[str, str, bool, bool]] = {
     "learned-top/scripted/sampled": ("learned", "scripted", True, False),
     "learned-top/learned/fallback/mean": ("learned", "learned", True, True),
     "rules/scripted/roll-at-stop": ("rules", "scripted", True, True),
+    # every shipped sub-policy, also those whose card keeps them out of the hierarchy
+    "rules/every-learned/fallback": ("rules", "every", True, True),
+    "rules/every-learned/no-fallback": ("rules", "every", False, True),
 }
 #: configuration -> further ``run_hierarchy`` keywords
 VARIANTS: dict[str, dict[str, Any]] = {"rules/scripted/roll-at-stop": {"roll_at_stop": True}}
-DEFAULT_CONFIGS = [c for c in CONFIGS if c not in VARIANTS]
+DEFAULT_CONFIGS = [c for c in CONFIGS if c not in VARIANTS and CONFIGS[c][1] != "every"]
 SCENARIO = {"segments": 5, "p_tee": 0.5, "p_transversal": 1.0}
 DEFAULT_OUT = ROOT / "results" / "traverse.json"
 HARDER_OUT = ROOT / "results" / "traverse_harder.json"
@@ -306,8 +309,9 @@ def write_markdown(data: dict[str, Any], path: Path) -> None:
         label = "rules" if top == "rules" else f"learned ({'mean' if mean else 'sampled'})"
         label += " (roll at stop)" if name in VARIANTS else ""
         ref = summarise([n for n in ran if base in n], base)
+        shown = "every shipped sub-policy" if options == "every" else options
         lines.append(
-            f"| {label} | {options} | {fb} | {s['successes']}/{s['runs']} ({s['rate']:.0%}) | "
+            f"| {label} | {shown} | {fb} | {s['successes']}/{s['runs']} ({s['rate']:.0%}) | "
             f"{s['mean_sim_time_success']} | {s['sim_time_per_metre']} | {s['recoveries']} | "
             f"{s['fallbacks']} | {s['learned_share']:.0%} | {where} | "
             f"{ref['successes']}/{ref['runs']}, {ref['sim_time_per_metre']} s/m |")
@@ -494,7 +498,13 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     from piratenav.hierarchy import build_registry
 
-    registries = {"scripted": build_registry(learned=False), "learned": build_registry()}
+    from piratenav import policies as shipped
+
+    subs = [a for a in shipped.available() if a in ("clamp-drive", "enter-turn", "back-turn",
+                                                     "rotate")]
+    registries = {"scripted": build_registry(learned=False), "learned": build_registry(),
+                  "every": build_registry(policies={a: shipped.shipped_policy(a)
+                                                    for a in subs})}
     by_seed = {(n.get("set", "standard"), n["seed"]): n for n in data["networks"]}
     commands = data.setdefault("commands", [data["command"]] if data.get("command") else [])
     command = ("MUJOCO_GL=egl .venv/bin/python benchmarks/traverse_table.py "
