@@ -181,14 +181,42 @@ def _eval(agent: str, model: Path, episodes: int, seed: int, deterministic: bool
     return {k: v for k, v in ev.items() if k != "policy"}
 
 
+def _dagger_info(path: Path, model: Path) -> dict[str, Any]:
+    """The card's account of the DAgger rounds (``dagger.json`` at ``path``) up to the round
+    ``model`` comes from."""
+    log = json.loads(path.read_text())
+    used = [r for r in log["rounds"] if Path(r["model"]).parent in model.parents]
+    last = used[0]["round"] if used else len(log["rounds"])
+    return {"command": log.get("command"), "demos": log["demos"], "policy": log["policy"],
+            "rounds": [{k: r[k] for k in ("round", "episodes", "decisions",
+                                          "learner_success_rate", "aggregate_episodes",
+                                          "aggregate_decisions", "rollout_wall_time",
+                                          "clone_wall_time")}
+                       for r in log["rounds"] if r["round"] <= last]}
+
+
+def _operator_part(manifest: dict[str, Any]) -> dict[str, Any]:
+    """A DAgger aggregate's operator episodes (round 0): their count and replay rate."""
+    if "dagger" not in manifest:
+        return {}
+    rows = [r for r in manifest["episodes"] if not r.get("round")]
+    return {"operator_episodes": len(rows),
+            "operator_replay_success_rate": round(
+                sum(bool(r["replay_success"]) for r in rows) / max(1, len(rows)), 4)}
+
+
 def cmd_select(agent: str, args: argparse.Namespace) -> dict[str, Any]:
     out = run_dir(agent, args)
     rows = []
-    for steps, model in candidates(out):
+    given = [(0, Path(m)) for m in args.candidates or []]
+    for steps, model in given or candidates(out):
         ev = _eval(agent, model, args.episodes, SELECT_SEED, True, args.workers)
         rows.append({"timesteps": steps, "model": str(model),
                      "success_mean": ev["success_rate"],
                      "wrong_target_mean": ev.get("wrong_target_rate", 0.0)})
+        if given:  # DAgger rounds: runs/.../round-R/bc/checkpoints/ckpt-0/model.zip
+            rows[-1]["label"] = next((part for part in model.parts if part.startswith("round-")),
+                                     str(model))
         print(json.dumps(rows[-1]), file=sys.stderr)
     best = max(rows, key=lambda r: (r["success_mean"] - r["wrong_target_mean"], -r["timesteps"]))
     result = {"agent": agent, "seed": SELECT_SEED, "episodes": args.episodes, "rows": rows,
@@ -222,17 +250,7 @@ def cmd_ship(agent: str, args: argparse.Namespace) -> dict[str, Any]:
     sampled = _eval(agent, model, args.episodes, TEST_SEED, False, args.workers)
     selection = json.loads((out / "selection.json").read_text()) \
         if (out / "selection.json").exists() else None
-    dagger = None
-    if args.dagger_log:
-        log = json.loads(Path(args.dagger_log).read_text())
-        used = [r for r in log["rounds"] if Path(r["model"]) == model]
-        last = used[0]["round"] if used else len(log["rounds"])
-        dagger = {"command": log.get("command"), "demos": log["demos"], "policy": log["policy"],
-                  "rounds": [{k: r[k] for k in ("round", "episodes", "decisions",
-                                                "learner_success_rate", "aggregate_episodes",
-                                                "aggregate_decisions", "rollout_wall_time",
-                                                "clone_wall_time")}
-                             for r in log["rounds"] if r["round"] <= last]}
+    dagger = _dagger_info(Path(args.dagger_log), model) if args.dagger_log else None
     card = {
         "agent": agent,
         "env_id": config.env_id,
@@ -246,7 +264,8 @@ def cmd_ship(agent: str, args: argparse.Namespace) -> dict[str, Any]:
                   "operator_success_rate": manifest["operator_success_rate"],
                   "replay_success_rate": manifest["replay_success_rate"],
                   "seed": manifest["seed"], "env": manifest["env"],
-                  "noise": manifest.get("noise")},
+                  "noise": manifest.get("noise"),
+                  **_operator_part(manifest)},
         "timesteps": timesteps,
         "wall_time": float(state.get("wall_time", summary.get("wall_time", 0.0))),
         "machine": summary.get("machine", state.get("machine", "")),
@@ -338,10 +357,16 @@ def card_md(card: dict[str, Any]) -> str:
              "operator's own action" if noise.get("std") else "")
     lines.append(
         f"1. The scripted operator's successful episodes, recorded in the task's own observation "
-        f"and action space (`piratenav demos`{noisy}): {d.get('episodes')} of "
+        f"and action space (`piratenav demos`{noisy}): "
+        f"{d.get('operator_episodes', d.get('episodes'))} of "
         f"{d.get('attempts')} tried (operator success {_pct(d.get('operator_success_rate'))}; "
-        f"{_pct(d.get('replay_success_rate'))} of them also succeed replayed through `env.step`).")
+        f"{_pct(d.get('operator_replay_success_rate', d.get('replay_success_rate')))} of them "
+        "also succeed replayed through `env.step`).")
     dg = card.get("dagger")
+    lines.append(
+        f"2. Behaviour cloning of their actions ({card['config']['bc']['epochs']} epochs, "
+        "log-likelihood of the operator's action under the policy's Gaussian; the value head "
+        "regresses the demonstrations' returns).")
     if dg:
         rounds = dg["rounds"]
         lines.append(
@@ -356,10 +381,6 @@ def card_md(card: dict[str, Any]) -> str:
             f"{rounds[-1]['aggregate_decisions']:,} labelled steps; "
             f"{sum(r['rollout_wall_time'] + r['clone_wall_time'] for r in rounds) / 60:.1f} min "
             "of roll-outs and cloning.")
-    lines.append(
-        f"2. Behaviour cloning of their actions ({card['config']['bc']['epochs']} epochs, "
-        "log-likelihood of the operator's action under the policy's Gaussian; the value head "
-        "regresses the demonstrations' returns).")
     tr = card.get("training") or {}
     if card["timesteps"]:
         lines.append(
@@ -368,6 +389,10 @@ def card_md(card: dict[str, Any]) -> str:
             f"{card['machine']}"
             + (f" (training episodes' success {_pct(tr.get('success_rate'))} over "
                f"{tr.get('episodes')} episodes)" if tr else "") + ".")
+    elif dg:
+        lines.append(
+            f"3. **No PPO step**: this model is a DAgger round's clone "
+            f"({card['wall_time'] / 60:.1f} min of cloning on {card['machine']}).")
     else:
         lines.append(
             f"3. **No PPO step**: this model is the cloned start ({card['wall_time'] / 60:.1f} "
@@ -377,9 +402,11 @@ def card_md(card: dict[str, Any]) -> str:
         sel = card["selection"]
         lines.append(
             f"4. Picked with the mean action on {sel['episodes']} selection episodes "
-            f"(evaluation seed {sel['seed']}) among the cloned start and the checkpoints: "
-            + ", ".join(f"{r['timesteps']:,} steps {_pct(r['success_mean'])}"
-                        for r in sel["rows"]) + ".")
+            f"(evaluation seed {sel['seed']}) among "
+            + ("the DAgger rounds' clones: " if any(r.get("label") for r in sel["rows"])
+               else "the cloned start and the checkpoints: ")
+            + ", ".join(f"{r.get('label') or format(r['timesteps'], ',') + ' steps'} "
+                        f"{_pct(r['success_mean'])}" for r in sel["rows"]) + ".")
     if "in_hierarchy" in card:
         lines += ["", "## In the hierarchy", "",
                   ("The top level's option uses this policy." if card["in_hierarchy"] else
@@ -409,6 +436,12 @@ def cmd_card(agent: str, args: argparse.Namespace) -> dict[str, Any]:
 
     ship = Path(args.ship_dir) if args.ship_dir else policy_dir(agent)
     card = json.loads((ship / "card.json").read_text())
+    if args.dagger_log:  # refresh the DAgger account and the operator's share of the demos
+        model = Path(card["selection"]["best"]["model"]) if card.get("selection") else ship
+        card["dagger"] = _dagger_info(Path(args.dagger_log), model)
+        manifest = json.loads((demos_dir(agent, args) / "manifest.json").read_text())
+        card["demos"].update(_operator_part(manifest))
+        (ship / "card.json").write_text(json.dumps(card, indent=1) + "\n")
     if args.in_hierarchy is not None:
         card["in_hierarchy"] = args.in_hierarchy == "yes"
         if args.hierarchy_note:
@@ -426,6 +459,9 @@ def main() -> None:
     parser.add_argument("--demos-dir", help="demonstrations folder (default runs/demos/AGENT)")
     parser.add_argument("--run", help="run folder (default runs/ship-AGENT)")
     parser.add_argument("--model", help="ship this model.zip instead of select's best")
+    parser.add_argument("--candidates", nargs="+", metavar="MODEL.zip",
+                        help="select: judge these models (e.g. DAgger rounds' clones) instead "
+                             "of the run's checkpoints; the selection is written into --run")
     parser.add_argument("--ship-dir", help="ship into this folder (default: the package's "
                         "policies/AGENT)")
     parser.add_argument("--timesteps", type=int, help="PPO steps (default: the recipe's)")
