@@ -163,7 +163,7 @@ def test_plot(tiny_run: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert all(Path(p).stat().st_size > 5000 for p in out["plots"])
 
 
-@pytest.mark.parametrize("agent", ["clamp-drive", "back-turn"])
+@pytest.mark.parametrize("agent", ["clamp-drive", "back-turn", "enter-turn"])
 def test_shipped_card(agent: str) -> None:
     from piratenav.policies import card, shipped_policy
 
@@ -187,7 +187,7 @@ def test_shipped_card(agent: str) -> None:
     ["train"],
     ["eval", "clamp-drive", "--policy", "/nonexistent/model.zip"],
     ["eval", "clamp-drive", "--episodes", "-1"],
-    ["eval", "enter-turn"],
+    ["eval", "rotate"],
     ["eval", "clamp-drive", "--set", "ppo.gamma=0.5"],
     ["plot", "/nonexistent/run"],
 ])
