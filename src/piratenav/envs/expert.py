@@ -23,9 +23,11 @@ a learner visits (DAgger: Ross et al., 2011), not only the states the operator v
   front V held in the outlet (``success_rule=held``).
 
 The phases only move on (a clamp that shifts the back V a little does not send the expert back
-to pushing), so the expert keeps the phase it reached and the time it reached it. Written for curriculum ``none`` with
-``start_roll=aligned`` (no roll moves: the rotate option has rolled the robot) and the drive
-action spaces without a forced clamp (``forced_clamp=false``: every joint a servo setpoint).
+to pushing), so the expert keeps the phase it reached and the time it reached it.
+
+Written for curriculum ``none`` with ``start_roll=aligned`` (no roll moves: the rotate option
+has rolled the robot) and the drive action spaces without a forced clamp
+(``forced_clamp=false``: every joint a servo setpoint).
 """
 
 from __future__ import annotations
