@@ -353,7 +353,7 @@ def write_sets_markdown(data: dict[str, Any], path: Path) -> None:
     sets = [s for s in NETWORK_SETS if any(n.get("set") == s for n in runs)]
     configs = [c for c in CONFIGS if any(c in n for n in runs)]
     lines = [
-        "# Route traversal on harder networks", "",
+        "# Route traversal by network set", "",
         "`piratenav.hierarchy.run_hierarchy` (the rules top level) from the start port to the",
         "far end of the planned route's target (§5.2), on fresh networks of each set",
         "(`benchmarks/traverse_table.py`, `NETWORK_SETS`):", "",
