@@ -500,11 +500,16 @@ def main(argv: list[str] | None = None) -> int:
 
     from piratenav import policies as shipped
 
-    subs = [a for a in shipped.available() if a in ("clamp-drive", "enter-turn", "back-turn",
-                                                     "rotate")]
-    registries = {"scripted": build_registry(learned=False), "learned": build_registry(),
-                  "every": build_registry(policies={a: shipped.shipped_policy(a)
-                                                    for a in subs})}
+    def every() -> Any:
+        subs = [a for a in shipped.available()
+                if a in ("clamp-drive", "enter-turn", "back-turn", "rotate")]
+        return build_registry(policies={a: shipped.shipped_policy(a) for a in subs})
+
+    # only the option sets the configurations ask for: a learned registry loads its models
+    makers = {"scripted": lambda: build_registry(learned=False), "learned": build_registry,
+              "every": every}
+    registries = {k: make() for k, make in makers.items()
+                  if any(CONFIGS[c][1] == k for c in configs)}
     by_seed = {(n.get("set", "standard"), n["seed"]): n for n in data["networks"]}
     commands = data.setdefault("commands", [data["command"]] if data.get("command") else [])
     command = ("MUJOCO_GL=egl .venv/bin/python benchmarks/traverse_table.py "

@@ -289,23 +289,8 @@ def record_top_episode(env: Any, seed: int, model: Any = None, beta: float = 0.0
     what the env ran)."""
     from piratenav.hierarchy.traverse_env import rules_action
 
-    rec = Recording()
-    coin = np.random.default_rng(seed)
-    obs, _ = env.reset(seed=seed)
-    while True:
-        action = label = rules_action(env)
-        if model is not None:
-            if not (beta > 0.0 and coin.random() < beta):
-                action = np.asarray(model.predict(obs, deterministic=True)[0]).reshape(-1)
-            rec.executed.append(action)
-        rec.obs.append(obs)
-        rec.actions.append(label)
-        obs, reward, terminated, truncated, info = env.step(action)
-        rec.rewards.append(float(reward))
-        if terminated or truncated:
-            rec.success = bool(info.get("success", False))
-            rec.ended_by = str(info.get("reason", "truncated"))
-            return rec
+    return _labelled_episode(env, seed, lambda: rules_action(env), model, beta,
+                             lambda info, _: str(info.get("reason", "truncated")))
 
 
 def record_turn_episode(env: Any, seed: int, model: Any, beta: float = 0.0) -> Recording:
@@ -316,26 +301,44 @@ def record_turn_episode(env: Any, seed: int, model: Any, beta: float = 0.0) -> R
     from piratenav.envs.expert import EnterTurnExpert
 
     expert = EnterTurnExpert(env)
+
+    def ended_by(info: dict[str, Any], truncated: bool) -> str:
+        if info.get("success"):
+            return "success"
+        if info.get("wrong_target"):
+            return "wrong target"
+        return str(info.get("failure") or ("time limit" if truncated else "ended"))
+
+    return _labelled_episode(env, seed, expert.action, model, beta, ended_by,
+                             on_reset=expert.reset, dtype=np.float32)
+
+
+def _labelled_episode(env: Any, seed: int, label: Callable[[], np.ndarray], model: Any,
+                      beta: float, ended_by: Callable[[dict[str, Any], bool], str], *,
+                      on_reset: Callable[[], None] | None = None, dtype: Any = None
+                      ) -> Recording:
+    """One episode from ``seed`` in which every observation is labelled with ``label()``; the
+    env executes the label, or, given ``model``, the learner's most likely action (as
+    ``dtype``) except on a share ``beta`` of the steps (drawn from ``seed``)."""
     rec = Recording()
     coin = np.random.default_rng(seed)
     obs, _ = env.reset(seed=seed)
-    expert.reset()
+    if on_reset is not None:
+        on_reset()
     while True:
-        label = expert.action()
-        action = label
-        if not (beta > 0.0 and coin.random() < beta):
-            action = np.asarray(model.predict(obs, deterministic=True)[0],
-                                dtype=np.float32).reshape(-1)
-        rec.executed.append(action)
+        action = target = label()
+        if model is not None:
+            if not (beta > 0.0 and coin.random() < beta):
+                action = np.asarray(model.predict(obs, deterministic=True)[0],
+                                    dtype=dtype).reshape(-1)
+            rec.executed.append(action)
         rec.obs.append(obs)
-        rec.actions.append(label)
+        rec.actions.append(target)
         obs, reward, terminated, truncated, info = env.step(action)
         rec.rewards.append(float(reward))
         if terminated or truncated:
             rec.success = bool(info.get("success", False))
-            rec.ended_by = "success" if rec.success else (
-                "wrong target" if info.get("wrong_target") else
-                str(info.get("failure") or ("time limit" if truncated else "ended")))
+            rec.ended_by = ended_by(info, truncated)
             return rec
 
 
