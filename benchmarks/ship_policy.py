@@ -53,10 +53,17 @@ RECIPES: dict[str, dict[str, Any]] = {
     # and a fine-tuned policy learns to rely on it (its mean action then stalls)
     "clamp-drive": {"env": {"randomize": True, "action_space": "12-signed"}, "demos": 100,
                     "overrides": dict(_FINE_TUNE)},
-    # a narrow noise (std 0.1) and no entropy bonus: with std 0.37 the sampled robot mostly
-    # failed, and PPO improved the noisy policy while its mean action got worse
-    "back-turn": {"env": {"randomize": True, "action_space": "12-signed"}, "demos": 100,
-                  "overrides": {**_FINE_TUNE, "ppo.log_std_init": -2.3, "ppo.ent_coef": 0.0}},
+    # the per-step expert's episodes (``--expert``: the labeller of the DAgger rounds that
+    # follow) with every joint a servo; the previous action hidden; a narrow noise (std 0.1, no
+    # entropy bonus: with std 0.37 PPO improved the noisy policy while its mean action got
+    # worse); a state MLP as enter-turn's. (Until the DAgger back-turn, the shipped one was
+    # cloned from the operator into the thesis's CNN and fine-tuned by PPO: its card.)
+    "back-turn": {"env": {"randomize": True, "action_space": "12-signed", "forced_clamp": False,
+                          "observe_previous_action": False},
+                  "demos": 100, "expert": True,
+                  "overrides": {**_FINE_TUNE, "policy.model": "state-mlp",
+                                "policy.mlp_hidden": [256, 256], "bc.epochs": 60,
+                                "ppo.log_std_init": -2.3, "ppo.ent_coef": 0.0}},
     # ``6+2+2``: the only rotate action space that replays the operator's clamp-swap-roll moves
     "rotate": {"env": {"randomize": True, "success_halves": "both", "action_space": "6+2+2"},
                "demos": 100,
@@ -133,7 +140,7 @@ def cmd_demos(agent: str, args: argparse.Namespace) -> dict[str, Any]:
     result = record_demos(agent, args.demo_episodes or r["demos"], demos_dir(agent, args),
                           seed=args.demo_seed, max_attempts=r.get("demo_attempts"),
                           env_overrides=dict(r["env"]), noise=args.noise,
-                          noise_fraction=args.noise_fraction,
+                          noise_fraction=args.noise_fraction, expert=bool(r.get("expert")),
                           log=lambda line: print(line, file=sys.stderr))
     out = {k: v for k, v in result.items() if k != "episodes"}
     out["recorded"] = len(result["episodes"])

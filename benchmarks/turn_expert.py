@@ -1,9 +1,10 @@
-"""The per-step scripted turn (:class:`piratenav.envs.expert.EnterTurnExpert`, DAgger's labeller)
+"""The per-step scripted turn (:func:`piratenav.envs.expert.expert_for`, DAgger's labeller)
 acting alone through ``env.step`` on the evaluation seeds: how good the labels are.
 
-    MUJOCO_GL=egl .venv/bin/python benchmarks/turn_expert.py [--episodes 50] [--seed 0] [--json]
+    MUJOCO_GL=egl .venv/bin/python benchmarks/turn_expert.py [--agent enter-turn|back-turn]
+        [--episodes 50] [--seed 0] [--json]
 
-The env is the shipped enter-turn recipe's (``benchmarks/ship_policy.py``) with domain
+The env is the agent's recipe's (``benchmarks/ship_policy.py``) with domain
 randomisation on and success ``held``; episode ``k`` has seed ``eval_seed(seed, k)``, the seeds
 ``piratenav eval`` and the task baselines use.
 """
@@ -24,18 +25,20 @@ def main(argv: list[str] | None = None) -> int:
     import gymnasium as gym
 
     import piratenav  # noqa: F401  (registers the ids)
-    from piratenav.envs.expert import EnterTurnExpert
+    from piratenav.envs.expert import expert_for
     from piratenav.rl.envs import eval_seed
     from ship_policy import RECIPES
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--agent", choices=("enter-turn", "back-turn"), default="enter-turn")
     ap.add_argument("--episodes", type=int, default=50)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
-    env_options = {**RECIPES["enter-turn"]["env"], "randomize": True, "success_rule": "held"}
-    env = gym.make("piratenav/EnterTurn-v0", **env_options).unwrapped
-    expert = EnterTurnExpert(env)
+    env_options = {**RECIPES[args.agent]["env"], "randomize": True, "success_rule": "held"}
+    env_id = "piratenav/EnterTurn-v0" if args.agent == "enter-turn" else "piratenav/BackTurn-v0"
+    env = gym.make(env_id, **env_options).unwrapped
+    expert = expert_for(env)
     t0 = time.perf_counter()
     rows = []
     for k in range(args.episodes):
@@ -55,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
     for r in rows:
         for part in r["configuration"].split():
             by.setdefault(part, Counter())[r["success"]] += 1
-    out = {"episodes": n, "seed": args.seed, "env": env_options,
+    out = {"agent": args.agent, "episodes": n, "seed": args.seed, "env": env_options,
            "success_rate": sum(r["success"] for r in rows) / n,
            "wrong_target_rate": sum(r["wrong_target"] for r in rows) / n,
            "by_configuration": {c: round(v[True] / (v[True] + v[False]), 4)

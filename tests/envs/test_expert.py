@@ -9,9 +9,9 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from piratenav.envs.expert import EnterTurnExpert
+from piratenav.envs.expert import BackTurnExpert, EnterTurnExpert, expert_for
 from piratenav.errors import InputError
-from tests.envs.helpers import TURN
+from tests.envs.helpers import BACK, TURN
 
 ENV = {"randomize": False, "action_space": "12-signed", "forced_clamp": False,
        "start_roll": "aligned", "map_state": True, "observe_previous_action": False}
@@ -79,3 +79,78 @@ def test_a_dagger_roll_out_labels_every_step_with_the_expert(tmp_path: Path) -> 
     assert np.all(rolled["actions"][:, 6:] > 0.0)
     assert not np.allclose(rolled["actions"], rolled["executed"])
     assert "label_error" in manifest["episodes"][1]
+
+
+BACK_ENV = {"randomize": False, "action_space": "12-signed", "forced_clamp": False,
+            "observe_previous_action": False}
+
+
+def run_back_expert(env, seed: int) -> tuple[dict, list[str]]:
+    expert = expert_for(env)
+    assert isinstance(expert, BackTurnExpert)
+    env.reset(seed=seed)
+    expert.reset()
+    phases: list[str] = []
+    info: dict = {}
+    for _ in range(env.config.max_steps):
+        phase = expert.phase()
+        if not phases or phases[-1] != phase:
+            phases.append(phase)
+        action = expert.action()
+        assert action.shape == env.action_space.shape and np.all(np.abs(action) <= 1.0)
+        _, _, terminated, truncated, info = env.step(action)
+        if terminated or truncated:
+            break
+    return info, phases
+
+
+def first_seed(env, rising: bool) -> int:
+    for seed in range(40):
+        env.reset(seed=seed)
+        if (env.episode.goal.axis[2] > 0.9) == rising:
+            return seed
+    raise AssertionError("no such exit in the first 40 seeds")
+
+
+def test_the_back_turn_expert_clamps_the_front_pulls_and_drives_out() -> None:
+    env = gym.make(BACK, p_tee=0.0, **BACK_ENV).unwrapped
+    info, phases = run_back_expert(env, seed=first_seed(env, rising=False))
+    assert info["success"]
+    assert phases == ["clamp front", "pull", "out"]
+
+
+def test_the_back_turn_expert_climbs_into_a_rising_exit() -> None:
+    env = gym.make(BACK, **BACK_ENV).unwrapped
+    info, phases = run_back_expert(env, seed=first_seed(env, rising=True))
+    assert info["success"] and phases == ["climb"]
+
+
+def test_the_back_turn_expert_needs_the_servo_clamp() -> None:
+    env = gym.make(BACK, **{**BACK_ENV, "forced_clamp": True}).unwrapped
+    with pytest.raises(InputError, match="env"):
+        expert_for(env)
+
+
+def test_expert_demos_of_back_turn_replay(tmp_path: Path) -> None:
+    from piratenav.rl.demos import load_demos, record_demos
+
+    env = {**BACK_ENV, "p_tee": 0.0}
+    manifest = record_demos("back-turn", 1, tmp_path / "expert", env_overrides=env,
+                            max_attempts=2, expert=True)
+    assert manifest["labeller"] == "expert" and manifest["replay_success_rate"] == 1.0
+    _, episodes = load_demos(tmp_path / "expert", "back-turn")
+    wheels = episodes[0]["actions"][:, 6:]
+    # clamp the front with the wheels stopped, then pull and drive out forward
+    assert len(episodes) == 1 and np.all(wheels[0] == 0.0) and np.all(wheels[-1] > 0.0)
+
+
+@pytest.mark.parametrize("kwargs", [{"noise": 0.1}, {"dagger_policy": "model.zip"}])
+def test_expert_demos_refuse_noise_and_a_learner(tmp_path: Path, kwargs: dict) -> None:
+    from piratenav.rl.demos import record_demos
+
+    (tmp_path / "model.zip").write_bytes(b"")
+    if "dagger_policy" in kwargs:
+        kwargs = {"dagger_policy": tmp_path / "model.zip"}
+    with pytest.raises(InputError, match="--expert"):
+        record_demos("back-turn", 1, tmp_path / "out", env_overrides=BACK_ENV, expert=True,
+                     **kwargs)

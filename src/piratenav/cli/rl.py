@@ -103,7 +103,7 @@ def _cmd_demos(args: argparse.Namespace) -> int:
                             env_overrides=env_overrides, max_attempts=args.max_attempts,
                             log=None if args.json else print, noise=args.noise,
                             noise_fraction=args.noise_fraction, dagger_policy=args.dagger_policy,
-                            beta=args.beta, aggregate=args.aggregate)
+                            beta=args.beta, aggregate=args.aggregate, expert=args.expert)
     n = len(manifest["episodes"])
     if args.dagger_policy is not None:
         last = manifest["dagger"]["rounds"][-1]
@@ -117,7 +117,8 @@ def _cmd_demos(args: argparse.Namespace) -> int:
         return 0
     print_result(args.json, {k: v for k, v in manifest.items() if k != "episodes"} | {
         "recorded": n, "out": str(args.out)},
-                 f"{args.agent}: {n} successful operator episodes of {manifest['attempts']} "
+                 f"{args.agent}: {n} successful {'expert' if args.expert else 'operator'} "
+                 f"episodes of {manifest['attempts']} "
                  f"tried in {args.out}; replayed through env.step, "
                  f"{100 * manifest['replay_success_rate']:.0f}% succeed")
     return 0
@@ -222,10 +223,14 @@ def add_parsers(sub: Any, parser_class: type[argparse.ArgumentParser]) -> None:
     de.add_argument("--set", action="append", metavar="env.KEY=VALUE",
                     help="override an env option (repeatable)")
     add_noise_options(de)
+    de.add_argument("--expert", action="store_true",
+                    help="enter-turn, back-turn: record the per-step scripted turn (DAgger's "
+                         "labeller) instead of the operator")
     de.add_argument("--dagger-policy", type=Path, metavar="MODEL.zip",
-                    help="DAgger (traverse, enter-turn): roll out this policy and label the "
-                         "states it visits with the rules walker's decisions (traverse) or the "
-                         "per-step scripted turn's actions (enter-turn); every episode kept")
+                    help="DAgger (traverse, enter-turn, back-turn): roll out this policy and "
+                         "label the states it visits with the rules walker's decisions "
+                         "(traverse) or the per-step scripted turn's actions; every episode "
+                         "kept")
     de.add_argument("--beta", type=float, default=0.0,
                     help="DAgger: the share of steps that execute the label "
                          "(default 0: the learner's alone)")

@@ -28,6 +28,15 @@ to pushing), so the expert keeps the phase it reached and the time it reached it
 Written for curriculum ``none`` with ``start_roll=aligned`` (no roll moves: the rotate option
 has rolled the robot) and the drive action spaces without a forced clamp
 (``forced_clamp=false``: every joint a servo setpoint).
+
+:class:`BackTurnExpert` labels BackTurn-v0, which starts where the enter half leaves off (the
+robot bent along the turn, the front past the arc): it starts in **clamp the front** and goes on
+with the same **pull** (wheels at the robot's top speed), then, once the rear tip is within
+``OUT_MARGIN`` of the task's exit point, **out**: both V's in the standard clamp, wheels at
+``slow_speed``, until the task counts a V clamped in the exit pipe. Into an exit pipe that
+rises (its axis within 45° of up) the pull stalls against gravity with one V clamped, so the
+expert **climbs** instead from the start: both V's clamped, every wheel at full speed. The
+expert reads the exit from the task's goal; :func:`expert_for` picks the class for an env.
 """
 
 from __future__ import annotations
@@ -44,7 +53,7 @@ from piratenav.errors import InputError
 from piratenav.pipes.route import plan_scripted_route, route_line
 from piratenav.robot import names as N
 
-__all__ = ["EnterTurnExpert"]
+__all__ = ["BackTurnExpert", "EnterTurnExpert", "expert_for"]
 
 
 class EnterTurnExpert:
@@ -169,3 +178,88 @@ class EnterTurnExpert:
         if self.ctl is None:
             raise RuntimeError("EnterTurnExpert.reset() after env.reset() first")
         return self.ctl
+
+
+class BackTurnExpert(EnterTurnExpert):
+    """Labels of the scripted back half of a turn for BackTurn-v0 (module doc). Call
+    :meth:`reset` after every ``env.reset``; :meth:`action` reads the world and changes
+    nothing in it."""
+
+    PHASES = ("drive", "approach", "follow", "clamp front", "pull", "out", "climb")
+    #: The rear tip this close (m) to the task's exit point: both V's clamp and drive on.
+    OUT_MARGIN = 0.03
+    #: An exit axis with an upward component above this climbs (cos 45°).
+    CLIMB_COS = math.cos(math.radians(45.0))
+
+    def __init__(self, env: object, config: ScriptedConfig | None = None) -> None:
+        from piratenav.envs.back_turn import BackTurnEnv
+
+        unwrapped = getattr(env, "unwrapped", env)
+        if not isinstance(unwrapped, BackTurnEnv):
+            raise InputError("env", f"the back-turn expert labels BackTurn-v0, not "
+                                    f"{type(unwrapped)}")
+        if unwrapped.config.forced_clamp:
+            raise InputError("env", "the expert needs forced_clamp=false")
+        self.env = unwrapped  # type: ignore[assignment]
+        self._config = config
+        self.cfg = config or ScriptedConfig()
+        self.ctl = None
+
+    def reset(self) -> None:
+        """Plan the route out through the episode's exit port; clamp the front where it is."""
+        from piratenav.envs.scenarios import direction_of
+
+        env = self.env
+        network = env.world.network
+        goal = env.episode.goal
+        if self._config is None:  # the pull at the robot's top wheel speed
+            self.cfg = ScriptedConfig(pull_speed=env.world.robot.wheel_max_speed)
+        direction = direction_of(network.elements[goal.bend].ports[goal.port].dir)
+        order = plan_scripted_route(network, goal=direction)[0]
+        ctl = self.ctl = ScriptedController(env.world, route_line(network, order), self.cfg)
+        self.bend = ctl.route.bends[0]
+        self.roll_target = float(ctl.q()[N.ROLL_INDEX])
+        climb = float(np.asarray(goal.axis)[2]) > self.CLIMB_COS
+        self._phase, self._since = (6 if climb else 3), float(env.world.data.time)
+        robot, e = env.world.robot, ctl._e(self.bend.diameter)
+        h3 = float(np.clip(-(ctl.turn_coords(self.bend, ctl.wheel_pos(3))[0]), -e, e))
+        self._front = posture(robot, e, h3, "front", robot.clamp_overbend)
+
+    def phase(self) -> str:
+        """``clamp front`` → ``pull`` → ``out``, or ``climb`` throughout (module doc)."""
+        now = float(self.env.world.data.time)
+        k = self._phase
+        if k == 3 and now - self._since >= self.cfg.clamp_time + 0.2:
+            k = 4
+        if k in (3, 4) and self.env.task.remaining() < self.OUT_MARGIN:
+            k = 5
+        if k != self._phase:
+            self._phase, self._since = k, now
+        return self.PHASES[self._phase]
+
+    def action(self) -> np.ndarray:
+        """The normalised action of the phase now (clipped to [−1, 1])."""
+        phase = self.phase()
+        if phase not in ("out", "climb"):
+            return super().action()
+        ctl, robot = self._ctl(), self.env.world.robot
+        q = ctl.q()
+        targets = np.zeros(6)
+        targets[N.ROLL_INDEX] = self.roll_target
+        e = ctl._e()
+        for k, v in posture(robot, e, -e, "both", robot.clamp_overbend).items():
+            targets[k] = v
+        targets[1] = -0.5 * q[0]
+        targets[3] = targets[5] = -0.5 * q[4]
+        speed = robot.wheel_max_speed if phase == "climb" else self.cfg.slow_speed
+        return self._normalised(targets, np.full(6, speed))
+
+
+def expert_for(env: object) -> EnterTurnExpert:
+    """The per-step expert of ``env``: :class:`EnterTurnExpert` for EnterTurn-v0,
+    :class:`BackTurnExpert` for BackTurn-v0 (:class:`InputError` otherwise)."""
+    from piratenav.envs.back_turn import BackTurnEnv
+
+    if isinstance(getattr(env, "unwrapped", env), BackTurnEnv):
+        return BackTurnExpert(env)
+    return EnterTurnExpert(env)

@@ -65,12 +65,14 @@ episodes (the walker's demonstrations, earlier rounds) first, so ``train --demos
 aggregate; the manifest's ``dagger`` entry lists the rounds (policy, β, seed, episodes, decisions, the
 learner's own success on them) and keeps the walker's recording's figures.
 
-DAgger for enter-turn works the same way with another labeller: the operator cannot be asked
-what it would do in a state it did not reach itself (it remembers its phase), so the labels come
-from :class:`~piratenav.envs.expert.EnterTurnExpert`, the same turn as a per-step policy that
-reads its phase off the pose (:func:`record_turn_episode`; the env must be the aligned,
-servo-clamped task the expert is written for). Each row records the mean absolute difference
-between the executed and the labelled action (``label_error``).
+DAgger for enter-turn and back-turn works the same way with another labeller: the operator
+cannot be asked what it would do in a state it did not reach itself (it remembers its phase), so
+the labels come from :func:`~piratenav.envs.expert.expert_for`, the same turn as a per-step
+policy that reads its phase off the pose (:func:`record_turn_episode`; the env must be the
+servo-clamped task the expert is written for, for enter-turn the aligned one). Each row records
+the mean absolute difference between the executed and the labelled action (``label_error``).
+``expert=True`` (``piratenav demos --expert``) records that expert's own successful episodes
+instead of the operator's, so the first clone and the DAgger rounds share one labeller.
 """
 
 from __future__ import annotations
@@ -87,6 +89,8 @@ from piratenav.errors import InputError
 from piratenav.io import atomic_write_bytes, atomic_write_text
 
 MANIFEST = "manifest.json"
+#: The agents with a per-step expert (:func:`~piratenav.envs.expert.expert_for`).
+EXPERT_AGENTS = ("enter-turn", "back-turn")
 #: The demonstrations' seed stream: the last env index of the last resume of run seed S.
 _DEMO_ENV_INDEX = 63
 _DEMO_RESUME = 4095
@@ -294,13 +298,14 @@ def record_top_episode(env: Any, seed: int, model: Any = None, beta: float = 0.0
 
 
 def record_turn_episode(env: Any, seed: int, model: Any, beta: float = 0.0) -> Recording:
-    """DAgger for EnterTurn-v0: reset ``env`` (unwrapped) with ``seed`` and step it with the
-    learner ``model``'s mean action, every visited observation labelled with the action of the
-    per-step scripted turn (:class:`~piratenav.envs.expert.EnterTurnExpert`) in that state;
-    with probability ``beta`` a step executes the label instead (``executed``: what ran)."""
-    from piratenav.envs.expert import EnterTurnExpert
+    """DAgger for EnterTurn-v0 and BackTurn-v0: reset ``env`` (unwrapped) with ``seed`` and step
+    it with the learner ``model``'s mean action, every visited observation labelled with the
+    action of the per-step scripted turn (:func:`~piratenav.envs.expert.expert_for`) in that
+    state; with probability ``beta`` a step executes the label instead (``executed``: what ran).
+    Without ``model`` the expert acts alone (its own demonstration)."""
+    from piratenav.envs.expert import expert_for
 
-    expert = EnterTurnExpert(env)
+    expert = expert_for(env)
 
     def ended_by(info: dict[str, Any], truncated: bool) -> str:
         if info.get("success"):
@@ -367,10 +372,12 @@ def record_demos(agent: str, episodes: int, out: str | Path, seed: int = 0,
                  env_overrides: dict[str, Any] | None = None, max_attempts: int | None = None,
                  log: Callable[[str], None] | None = None, noise: float = 0.0,
                  noise_fraction: float = 1.0, dagger_policy: str | Path | None = None,
-                 beta: float = 0.0, aggregate: str | Path | None = None) -> dict[str, Any]:
+                 beta: float = 0.0, aggregate: str | Path | None = None,
+                 expert: bool = False) -> dict[str, Any]:
     """Record ``episodes`` successful operator episodes of ``agent`` into ``out`` (trying at most
     ``max_attempts`` seeds, default 3·episodes + 5) and return the manifest; ``noise`` and
-    ``noise_fraction``: the executed actions' noise. With ``dagger_policy`` (the top level only)
+    ``noise_fraction``: the executed actions' noise; ``expert``: the per-step expert's
+    episodes instead of the operator's (enter-turn, back-turn). With ``dagger_policy``
     ``episodes`` DAgger roll-outs of that model instead, every one kept, after the episodes of
     the ``aggregate`` folder (see the module doc)."""
     import time
@@ -388,6 +395,10 @@ def record_demos(agent: str, episodes: int, out: str | Path, seed: int = 0,
     out = Path(out)
     if (out / MANIFEST).exists():
         raise InputError("--out", f"{out} already holds demonstrations; choose another --out")
+    if expert and (agent not in EXPERT_AGENTS or dagger_policy is not None or noise > 0.0):
+        raise InputError("--expert", f"records the per-step expert of "
+                                     f"{' or '.join(EXPERT_AGENTS)}, without noise or "
+                                     f"--dagger-policy (got {agent})")
     model = _dagger_model(agent, dagger_policy, beta, aggregate)
     rows: list[dict[str, Any]] = []
     earlier: dict[str, Any] | None = None
@@ -401,7 +412,8 @@ def record_demos(agent: str, episodes: int, out: str | Path, seed: int = 0,
 
     def manifest_now() -> dict[str, Any]:
         if model is None:
-            return demo_manifest(config, seed, k, rows + new, noise, noise_fraction)
+            return demo_manifest(config, seed, k, rows + new, noise, noise_fraction) | (
+                {"labeller": "expert"} if expert else {})
         rnd = {"policy": str(dagger_policy), "beta": beta, "seed": seed, "episodes": len(new),
                "decisions": int(sum(r["steps"] for r in new)),
                "learner_success_rate": round(float(np.mean([r["learner_success"] for r in new])),
@@ -415,8 +427,10 @@ def record_demos(agent: str, episodes: int, out: str | Path, seed: int = 0,
             k += 1
             if top:
                 rec = record_top_episode(env, s, model, beta)
-            elif model is not None:
+            elif model is not None or expert:
                 rec = record_turn_episode(env, s, model, beta)
+                if model is None:
+                    rec.executed = list(rec.actions)
             else:
                 rec = record_episode(env, s, noise, noise_fraction)
             if model is None and (not rec.success or not rec.actions):
@@ -469,10 +483,10 @@ def _dagger_model(agent: str, policy: str | Path | None, beta: float,
             raise InputError("--dagger-policy", "--aggregate and --beta belong to a DAgger "
                                                 "recording; give --dagger-policy MODEL.zip")
         return None
-    if agent not in (TOP_LEVEL.agent, "enter-turn"):
+    if agent not in (TOP_LEVEL.agent, *EXPERT_AGENTS):
         raise InputError("--dagger-policy", f"DAgger labels with the rules walker "
                                             f"({TOP_LEVEL.agent}) or the per-step scripted "
-                                            f"turn (enter-turn), not {agent}")
+                                            f"turn ({', '.join(EXPERT_AGENTS)}), not {agent}")
     if not 0.0 <= beta <= 1.0:
         raise InputError("--beta", f"must be within [0, 1], got {beta}")
     if not Path(policy).is_file():
