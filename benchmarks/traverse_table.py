@@ -71,6 +71,8 @@ CONFIGS: dict[str, tuple[str, str, bool, bool]] = {
     # every shipped sub-policy, also those whose card keeps them out of the hierarchy
     "rules/every-learned/fallback": ("rules", "every", True, True),
     "rules/every-learned/no-fallback": ("rules", "every", False, True),
+    "learned-top/every-learned/fallback": ("learned", "every", True, True),
+    "learned-top/every-learned/no-fallback": ("learned", "every", False, True),
 }
 #: configuration -> further ``run_hierarchy`` keywords
 VARIANTS: dict[str, dict[str, Any]] = {"rules/scripted/roll-at-stop": {"roll_at_stop": True}}
@@ -178,9 +180,11 @@ def run_config(name: str, net: Any, seed: int, registries: dict[str, Any],
         r = run_hierarchy(net, seed=seed, registry=registries[options], fallback=fallback,
                           **VARIANTS.get(name, {}))
     else:
+        every = options == "every"
         r = run_learned_top(net, top_policy or require_top_policy(), seed=seed,
-                            options=options, fallback=fallback,  # type: ignore[arg-type]
-                            deterministic=mean)
+                            options="learned" if every else options,  # type: ignore[arg-type]
+                            fallback=fallback, deterministic=mean,
+                            registry=registries[options] if every else None)
     print(f"  network {seed} {name}: {r.reason} in {r.sim_time:.1f} s sim, "
           f"{r.distance:.2f} m ({r.wall_time:.1f} s wall)", flush=True)
     return {"success": r.success, "reason": r.reason, "sim_time": round(r.sim_time, 2),

@@ -154,3 +154,22 @@ def test_expert_demos_refuse_noise_and_a_learner(tmp_path: Path, kwargs: dict) -
     with pytest.raises(InputError, match="--expert"):
         record_demos("back-turn", 1, tmp_path / "out", env_overrides=BACK_ENV, expert=True,
                      **kwargs)
+
+
+def test_back_turn_map_state_places_the_robot_in_the_bend() -> None:
+    """BackTurn-v0's map state: the robot starts bent through the turn — rear tip before the
+    junction along the incoming axis, front tip past it along the exit axis — and the exit
+    axis is the front section's heading."""
+    from piratenav.envs.enter_turn import MAP_STATE_FIELDS
+
+    plain = gym.make(BACK, **BACK_ENV).unwrapped
+    env = gym.make(BACK, map_state=True, **BACK_ENV).unwrapped
+    n = sum(f.size for f in MAP_STATE_FIELDS)
+    obs, _ = env.reset(seed=0)
+    plain_obs, _ = plain.reset(seed=0)
+    assert env.observation_space.contains(obs)
+    assert obs["state"].shape[0] == plain_obs["state"].shape[0] + n
+    m = obs["state"][-n:]
+    axis_out, coords = m[6:9], m[9:].reshape(8, 2)
+    assert axis_out[0] > 0.8
+    assert coords[0, 0] < -0.1 and coords[-1, 1] > 0.2

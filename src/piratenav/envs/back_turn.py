@@ -16,6 +16,13 @@ port. Reward (no formula in the thesis; eq. 4.2's progress and end terms and
 eq. 4.1's clamping term): ``progress`` = 1000·(D_{t−1} − D_t) with D the rear tip's distance to
 that point along the exit axis, ``clamp`` = −‖p0 − p2‖⁴, ``end`` = +5000 on success.
 ``forced_clamp`` switches §6.3's forced clamping (the clamp joint velocity-driven) on or off.
+
+Map state (``map_state``, beyond the thesis, as EnterTurn-v0's): the 25 values of
+:data:`~piratenav.envs.enter_turn.MAP_STATE_FIELDS` for the bend being left — the junction
+centre relative to the front tip, the incoming axis and the exit axis in the front section's
+frame, and the rear tip's, wheels' and front tip's coordinates along both axes from the
+junction: where each part of the robot is in the turn, as a robot with a map and odometry
+knows it.
 """
 
 from __future__ import annotations
@@ -25,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydantic import Field, model_validator
 
-from piratenav.envs.base import Episode, PirateEnv
+from piratenav.envs.base import Episode, PirateEnv, StateField
 from piratenav.envs.common import ReachTask, bend_spec, check_static, scenario_bend, static_spec
 from piratenav.envs.config import DriveActionSpace, DriveConfig, check_span
 from piratenav.envs.scenarios import (
@@ -33,12 +40,14 @@ from piratenav.envs.scenarios import (
     NetworkSpec,
     PathStart,
     bend_configuration,
+    junction,
     travel_in,
     turn_path,
 )
 from piratenav.pipes.elements import TeeOrientation
 from piratenav.pipes.goals import outlets
 from piratenav.pipes.network import PipeNetwork
+from piratenav.sim.sensors import SensorReading
 from piratenav.validation import Probability
 
 #: Straights on the exit outlet: the whole robot (~0.54 m) plus margins fits past the bend.
@@ -58,6 +67,8 @@ class BackTurnConfig(DriveConfig):
     tip_past_arc: tuple[float, float] = (0.2, 0.3)
     #: Success when the rear tip is this far (m) past the bend's outlet port.
     exit_margin: float = Field(default=0.02, ge=0.0, le=0.3)
+    #: Append the map state (module doc) to ``state``.
+    map_state: bool = False
 
     @model_validator(mode="after")
     def _check(self) -> BackTurnConfig:
@@ -74,6 +85,9 @@ class ExitGoal:
     port: int
     point: np.ndarray
     axis: np.ndarray
+    #: The bend's junction centre and incoming axis (the map state's frame).
+    junction: np.ndarray | None = None
+    axis_in: np.ndarray | None = None
 
 
 def exit_port(network: PipeNetwork, bend: int, rng: np.random.Generator | None = None) -> int:
@@ -99,7 +113,26 @@ class BackTurnTask(ReachTask[BackTurnConfig, ExitGoal]):
         """Leave ``bend`` through outlet ``port`` (default: its turning outlet)."""
         port = exit_port(network, bend) if port is None else port
         p = network.elements[bend].ports[port]
-        return ExitGoal(bend, port, p.pos, p.dir)
+        return ExitGoal(bend, port, p.pos, p.dir, junction(network, bend),
+                        travel_in(network, bend))
+
+    def extra_state_fields(self) -> list[StateField]:
+        from piratenav.envs.enter_turn import MAP_STATE_FIELDS
+
+        extra = MAP_STATE_FIELDS if self.config.map_state else []
+        return super().extra_state_fields() + list(extra)
+
+    def extra_state(self, reading: SensorReading) -> list[np.ndarray]:
+        from piratenav.envs.enter_turn import map_state
+
+        out = super().extra_state(reading)
+        if self.config.map_state:
+            g = self.goal
+            assert g is not None and g.junction is not None and g.axis_in is not None
+            points = np.vstack([self.rear()[None], reading.wheel_positions, self.front()[None]])
+            out.append(map_state(g.junction, g.axis_in, g.axis, reading.module_quats[-1],
+                                 points, self.front()))
+        return out
 
     def remaining(self) -> float:
         g = self.goal

@@ -480,12 +480,13 @@ def run_learned_top(network: Any, policy: Any, *, seed: int = 0, target: int | N
                     options: Literal["learned", "scripted"] = "learned",
                     fallback: bool = True, max_sim_time: float | None = None,
                     on_frame: Any = None, frame_every: int = 4,
-                    deterministic: bool = True) -> Any:
+                    deterministic: bool = True, registry: Any = None) -> Any:
     """Traverse ``network`` with a trained top-level policy (an SB3 model zip trained on
     Traverse-v0) choosing the options, until the episode ends; the
     :class:`~piratenav.hierarchy.traverse.HierarchyResult` of the run. ``deterministic``: the
     most likely option and subgoal (argmax); else sampled, with torch's generator seeded from
-    ``seed``."""
+    ``seed``. ``registry``: the options to run instead of ``options``' (a
+    :func:`~piratenav.hierarchy.options.build_registry` result)."""
     import time
 
     import torch
@@ -496,6 +497,8 @@ def run_learned_top(network: Any, policy: Any, *, seed: int = 0, target: int | N
     t_wall = time.perf_counter()
     env = TraverseEnv(options=options, fallback=fallback, max_sim_time=max_sim_time,
                       max_options=1000)
+    if registry is not None:
+        env.registry = registry
     model = PPO.load(str(policy), device="cpu")
     torch.manual_seed(seed)
     obs, _ = env.reset(seed=seed, options={"network": network, "target": target,
