@@ -39,7 +39,7 @@ import numpy as np
 from piratenav.control.config import ScriptedConfig
 from piratenav.control.moves import posture
 from piratenav.envs.actions import joint_ranges
-from piratenav.envs.common import pipe_diameter_at
+from piratenav.envs.common import clamp_limit, pipe_diameter_at
 from piratenav.errors import InputError
 from piratenav.pipes.route import roll_angle, wrap_angle
 from piratenav.robot import names as N
@@ -80,6 +80,16 @@ class RotateExpert:
     CLAMP_TIME = 0.5
     #: A wait after each turn and clamp (s), as the operator's.
     SETTLE = 0.1
+    #: Centring has ended when both V's are this far (0–1) from the standard clamp to the
+    #: centred posture (and clamped).
+    CENTRED = 0.85
+    CENTRE_FREE = (False, False)
+    CENTRE_INTEGRATE = True
+    TURN_FREE = True
+    #: A V has clamped when its joints move slower than this (rad/s).
+    SETTLED = 0.3
+    #: A move that should have ended by its clock waits at most this long (s) for the pose.
+    PATIENCE = 1.0
 
     def __init__(self, env: object, config: ScriptedConfig | None = None) -> None:
         from piratenav.envs.rotate import RotateEnv
@@ -117,6 +127,24 @@ class RotateExpert:
 
     def _q(self) -> np.ndarray:
         return self.env.world.joint_angles()
+
+    def clamped(self) -> tuple[bool, bool]:
+        """(back, front): whether each V spans the pipe as the task counts a clamp
+        (:func:`~piratenav.envs.common.clamped_halves`)."""
+        world = self.env.world
+        w = world.data.xpos[world.wheel_bodies]
+        tol = self.env.config.clamp_tolerance
+        out = []
+        for a, apex, b in ((0, 1, 2), (3, 4, 5)):
+            limit = clamp_limit(world.robot, pipe_diameter_at(world.network, w[apex]), tol)
+            out.append(float(np.linalg.norm(w[a] - w[b])) <= limit)
+        return out[0], out[1]
+
+    def _settled(self, joints: tuple[int, ...]) -> bool:
+        """The ``joints`` (indices into JOINTS) have stopped moving."""
+        world = self.env.world
+        v = world.data.qvel[world.joint_dof][list(joints)]
+        return bool(np.max(np.abs(v)) < self.SETTLED)
 
     def _rolled(self) -> bool:
         f, b = self.errors()
@@ -173,11 +201,12 @@ class RotateExpert:
             if not self._rolled() and t > 1.0:
                 nxt = "centre"
         elif p == "centre":
-            if t >= 0.2 + self.POSTURE_TIME:
-                nxt = self._decide()
-                if nxt == "centre":  # the ramp ended: centred by the expert's own clock
-                    nxt = "front release" if abs(q[N.ROLL_INDEX]) <= self.TURN_TOLERANCE \
-                        else "back release"
+            done = t >= 0.2 + self.POSTURE_TIME and \
+                (self._centredness() >= self.CENTRED
+                 or (t >= 0.5 + self.POSTURE_TIME and self._settled((0, 1, 3, 4, 5))))
+            if done or t >= 0.2 + self.POSTURE_TIME + self.PATIENCE:
+                nxt = "front release" if abs(q[N.ROLL_INDEX]) <= self.TURN_TOLERANCE \
+                    else "back release"
         elif p == "front release" and t >= self.RELEASE_TIME:
             nxt = "front turn"
         elif p == "front turn":
@@ -186,7 +215,8 @@ class RotateExpert:
                 nxt = "front clamp"
             elif t >= self._turn_time() + 1.0:
                 nxt = "front clamp"
-        elif p == "front clamp" and t >= self.CLAMP_TIME + self.SETTLE:
+        elif p == "front clamp" and t >= self.CLAMP_TIME + self.SETTLE and \
+                (self._settled((3, 4, 5)) or t >= self.CLAMP_TIME + self.SETTLE + self.PATIENCE):
             nxt = "back release"
         elif p == "back release" and t >= self.RELEASE_TIME:
             nxt = "back turn"
@@ -196,7 +226,8 @@ class RotateExpert:
                 nxt = "back clamp"
             elif t >= self._turn_time() + 1.0:
                 nxt = "back clamp"
-        elif p == "back clamp" and t >= self.CLAMP_TIME:
+        elif p == "back clamp" and t >= self.CLAMP_TIME and \
+                (self._settled((0, 1)) or t >= self.CLAMP_TIME + self.PATIENCE):
             nxt = "uncentre" if self._rolled() else "front release"
         elif p == "uncentre" and t >= self.POSTURE_TIME:
             nxt = "hold"
@@ -229,7 +260,7 @@ class RotateExpert:
             for k, v in goal.items():
                 targets[k] = begin[k] + (v - begin[k]) * f
 
-        integrate = phase not in ("centre", "uncentre", "hold")
+        integrate = phase not in ("hold", "centre") or self.CENTRE_INTEGRATE
         if phase == "centre":
             f = float(np.clip((t - 0.2) / self.POSTURE_TIME, 0.0, 1.0))
             ramp(std, 0.2)
@@ -286,6 +317,10 @@ class RotateExpert:
         else:
             self._bias[:] = 0.0
         back_f, front_f, back_free, front_free = _MODES[phase]
+        if phase == "centre":
+            back_free, front_free = self.CENTRE_FREE
+        if phase.endswith("turn") and not self.TURN_FREE:
+            back_free = front_free = False
         speed = self.cfg.clamp_speed / robot.clamp_max_speed
         switches = [speed if back_f else -1.0, speed if front_f else -1.0,
                     1.0 if back_free else -1.0, 1.0 if front_free else -1.0]
