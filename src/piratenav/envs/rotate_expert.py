@@ -50,10 +50,10 @@ __all__ = ["RotateExpert"]
 _MODES: dict[str, tuple[bool, bool, bool, bool]] = {
     "centre": (False, False, False, False),
     "front release": (True, False, False, True),
-    "front turn": (True, False, False, True),
+    "front turn": (True, False, False, False),
     "front clamp": (True, False, False, True),
     "back release": (False, True, True, False),
-    "back turn": (False, True, True, False),
+    "back turn": (False, True, False, False),
     "back clamp": (False, True, True, False),
     "uncentre": (False, False, False, False),
     "hold": (True, True, False, False),
@@ -66,28 +66,30 @@ class RotateExpert:
     :meth:`action` reads the world and changes nothing in it."""
 
     PHASES = tuple(_MODES)
-    #: Largest roll-joint turn of one swap (rad).
-    STEP = math.radians(25.0)
+    #: Largest roll-joint turn of one swap (rad); the operator's is 25°, but the centred
+    #: posture puts the roll joint on the pipe axis, so a hovering half turns as far as asked.
+    STEP = math.radians(90.0)
     #: Roll-joint rate of a turn (rad/s).
     ROLL_RATE = 1.5
     #: Both halves' rolls within this of the goal (rad): stop swapping (the task's is 5°).
     TOLERANCE = math.radians(3.0)
     #: The roll joint within this of its target ends a turn (rad).
     TURN_TOLERANCE = math.radians(2.0)
-    #: Durations (s): centring / uncentring, opening a V to hover, clamping it again.
-    POSTURE_TIME = 1.0
+    #: Durations (s): centring / uncentring (the operator's 1.0), opening a V to hover (0.3),
+    #: clamping it again (0.5).
+    POSTURE_TIME = 0.6
     RELEASE_TIME = 0.3
-    CLAMP_TIME = 0.5
-    #: A wait after each turn and clamp (s), as the operator's.
-    SETTLE = 0.1
+    CLAMP_TIME = 0.3
+    #: A wait after each turn and clamp (s; the operator's 0.1).
+    SETTLE = 0.05
     #: Centring has ended when both V's are this far (0–1) from the standard clamp to the
     #: centred posture (and clamped).
     CENTRED = 0.85
-    CENTRE_FREE = (False, False)
-    CENTRE_INTEGRATE = True
-    TURN_FREE = True
+    #: While the front V holds alone (the back's moves), bend_3 this much (rad) straighter than
+    #: the centred posture: without it the front V slips down a vertical pipe it hangs in.
+    FRONT_HOLD_OFFSET = 0.25
     #: A V has clamped when its joints move slower than this (rad/s).
-    SETTLED = 0.3
+    SETTLED = 0.1
     #: A move that should have ended by its clock waits at most this long (s) for the pose.
     PATIENCE = 1.0
 
@@ -260,7 +262,7 @@ class RotateExpert:
             for k, v in goal.items():
                 targets[k] = begin[k] + (v - begin[k]) * f
 
-        integrate = phase not in ("hold", "centre") or self.CENTRE_INTEGRATE
+        integrate = phase not in ("hold", "centre")
         if phase == "centre":
             f = float(np.clip((t - 0.2) / self.POSTURE_TIME, 0.0, 1.0))
             ramp(std, 0.2)
@@ -296,6 +298,7 @@ class RotateExpert:
         else:  # back moves
             for k in (3, 4, 5):
                 targets[k] = z[k]
+            targets[3] += self.FRONT_HOLD_OFFSET
             hover = {0: tilt, 1: 0.0}
             if phase == "back release":
                 ramp(hover, self.RELEASE_TIME)
@@ -317,10 +320,6 @@ class RotateExpert:
         else:
             self._bias[:] = 0.0
         back_f, front_f, back_free, front_free = _MODES[phase]
-        if phase == "centre":
-            back_free, front_free = self.CENTRE_FREE
-        if phase.endswith("turn") and not self.TURN_FREE:
-            back_free = front_free = False
         speed = self.cfg.clamp_speed / robot.clamp_max_speed
         switches = [speed if back_f else -1.0, speed if front_f else -1.0,
                     1.0 if back_free else -1.0, 1.0 if front_free else -1.0]
