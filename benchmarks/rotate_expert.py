@@ -60,7 +60,8 @@ def main(argv: list[str] | None = None) -> int:
             _, _, terminated, truncated, info = env.step(expert.action())
             if terminated or truncated:
                 break
-        config = " ".join(f"{a}={b}" for a, b in env.episode.configuration.items())
+        config = " ".join([f"{a}={b}" for a, b in env.episode.configuration.items()]
+                          + [f"start={info.get('start')}", f"wide={bool(info.get('wide'))}"])
         row = {"k": k, "configuration": config, "success": bool(info.get("success")),
                "failure": info.get("failure") or ("" if info.get("success") else "timeout"),
                "sim_time": float(env.world.data.time),

@@ -1,0 +1,78 @@
+"""The per-step scripted roll (DAgger's labeller for Rotate-v0, ``6+2+2``): it rolls to the goal
+through ``env.step`` alone, its labels are valid actions, and it refuses other envs."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from piratenav.envs.rotate_expert import RotateExpert
+from piratenav.errors import InputError
+from tests.envs.helpers import ROTATE, TURN
+
+ENV = {"randomize": False, "success_rule": "held", "success_halves": "both",
+       "action_space": "6+2+2"}
+
+
+def run_expert(env, seed: int) -> tuple[dict, list[str]]:
+    expert = RotateExpert(env)
+    env.reset(seed=seed)
+    expert.reset()
+    phases: list[str] = []
+    info: dict = {}
+    for _ in range(env.config.max_steps):
+        phase = expert.phase()
+        if not phases or phases[-1] != phase:
+            phases.append(phase)
+        action = expert.action()
+        assert action.shape == env.action_space.shape and action.dtype == np.float32
+        assert np.all(np.abs(action) <= 1.0)
+        _, _, terminated, truncated, info = env.step(action)
+        if terminated or truncated:
+            break
+    return info, phases
+
+
+@pytest.fixture(scope="module")
+def rotate_env():
+    env = gym.make(ROTATE, **ENV).unwrapped
+    yield env
+    env.close()
+
+
+def test_the_expert_rolls_to_the_goal_through_env_step(rotate_env) -> None:
+    info, phases = run_expert(rotate_env, seed=0)
+    assert info["success"], info
+    assert info["roll_error"] < np.radians(5.0) and info["roll_error_back"] < np.radians(5.0)
+    assert phases[0] == "centre" and phases[-1] == "hold"
+    assert {"front turn", "back turn", "uncentre"} <= set(phases)
+    assert info["sim_time"] < rotate_env.config.max_episode_seconds
+
+
+def test_a_fresh_expert_reads_the_phase_off_the_pose(rotate_env) -> None:
+    """DAgger hands the expert states it did not drive to: from a rolled, clamped robot a new
+    expert holds the clamp; from the start pose it centres."""
+    info, _ = run_expert(rotate_env, seed=0)
+    assert info["success"]
+    expert = RotateExpert(rotate_env)
+    expert.reset()  # the pose the first expert left: rolled and clamped
+    assert expert.phase() == "hold"
+    action = expert.action()
+    assert action[6] >= 0.0 and action[7] >= 0.0  # both apexes forced (clamped)
+    assert action[8] < 0.0 and action[9] < 0.0  # wheels braked
+    rotate_env.reset(seed=0)
+    expert.reset()
+    assert expert.phase() == "centre"
+
+
+def test_the_expert_needs_rotate_with_the_6_2_2_action_space() -> None:
+    with pytest.raises(InputError, match="env"):
+        RotateExpert(gym.make(ROTATE, action_space="5+1").unwrapped)
+    with pytest.raises(InputError, match="env"):
+        RotateExpert(gym.make(TURN).unwrapped)
+
+
+def test_action_before_reset_is_an_error(rotate_env) -> None:
+    with pytest.raises(RuntimeError, match="reset"):
+        RotateExpert(rotate_env).phase()
