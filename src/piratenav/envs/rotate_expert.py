@@ -4,30 +4,46 @@ The scripted operator (:meth:`~piratenav.control.rolling.RollingController.roll_
 own 0.01 s control loop through a fixed timeline of ramps. :class:`RotateExpert` returns, at each
 env step, the ``6+2+2`` action (:mod:`piratenav.envs.actions`) of the operator's move the robot is
 in now, and decides which move that is from the pose — the roll errors of the two halves, the
-roll joint's angle, which V is clamped and which hovers — so it can label the states a learner
-visits (DAgger: Ross et al., 2011), not only its own. The moves (thesis §4.2's swap):
+roll joint's angle, whether the V's are centred or in the standard clamp, whether a V has
+settled into its clamp — so it can label the states a learner visits (DAgger: Ross et al.,
+2011), not only its own. The moves (thesis §4.2's swap):
 
 * **centre**: both V's, clamped all the way (apexes position servos, ``clamp_overbend`` past the
-  fit), from the standard clamp (the middle module on wall A) to the *centred* posture (the
-  middle module on the pipe axis, so the roll joint's axis is the pipe's);
+  fit, wheels braked), from the standard clamp (the middle module on wall A) to the *centred*
+  posture (the middle module on the pipe axis, so the roll joint's axis is the pipe's);
 * **front release / front turn / front clamp**: the back V holds by its apex torque (forced
-  clamp) on braked wheels; the front V opens to hover on its free wheels; the roll joint turns by
+  clamp) on braked wheels; the front V opens to hover on free wheels; the roll joint turns by
   ``delta`` (at most :attr:`RotateExpert.STEP`), which rolls the front half; the front V clamps
-  again in the centred posture and then holds by its apex torque;
-* **back release / back turn / back clamp**: the back V (its apex a servo) hovers on free wheels
-  while the roll joint turns back to 0, so the back half follows the front; the back V clamps;
+  again in the centred posture;
+* **back release / back turn / back clamp**: the front V holds by its apex torque, ``bend_3``
+  :attr:`RotateExpert.FRONT_HOLD_OFFSET` straighter than the centred posture (without it the
+  front V slips down a vertical pipe it hangs in); the back V (its apex a servo) hovers on free
+  wheels while the roll joint turns back to 0, so the back half follows the front; the back V
+  clamps;
 * the swaps repeat, each ``delta`` an equal share of the (shorter-way) roll error still to go,
   until both halves' rolls are within :attr:`RotateExpert.TOLERANCE` of the goal;
 * **uncentre** then **hold**: both V's back to the standard clamp, then the forced clamp (apex
-  torque, symmetric V's) that the task needs held for ``hold_seconds``.
+  torque, symmetric V's) that the task needs held for ``hold_seconds``; a roll that drifts out
+  of the tolerance while held starts again from **centre**.
 
-Decisions come from the pose at each step: a robot found rolled to the goal clamps and holds; a
-robot off the goal in the standard clamp centres; a centred robot with its roll joint turned
-(the halves at different rolls) lets the back follow, otherwise the front turns towards the
-goal. Within a move the expert keeps the move and the time it started (the ramps' clock, as
-the operator's timeline does) and moves on once the pose has got there. The shape joints of a
-centred robot get the operator's integral correction (their soft servos yield under a one-half
-hold), which is the expert's other memory.
+Where the operator differs from this expert: it swaps at most 25° (the roll joint in the
+centred posture turns a hovering half as far as asked, so the expert takes up to 90°: a roll of
+π in two swaps instead of eight); its ramps are longer (centring 1.0 s, clamps 0.5 s, waits
+0.1 s); and its wheels roll free through a whole hover. In ``6+2+2`` a free wheel is commanded,
+for a whole env step (0.05 s), the speed it had at the step's start, so a hovering half's wheels
+spun up while the roll joint turned it and drove the robot along the pipe (out of its start
+port, a ``left network`` failure): the expert frees a hovering V's wheels only while it opens
+and closes, and brakes them while the roll joint turns.
+
+Decisions come from the pose: at :meth:`RotateExpert.reset` a robot rolled to the goal holds (or
+uncentres first), one off the goal in the standard clamp centres, a centred one with its roll
+joint turned (the halves at different rolls) lets the back follow, otherwise the front turns;
+at the end of each swap the roll errors decide whether to swap again. Within a move the expert
+keeps the move and the time it started (the ramps' clock, as the operator's timeline does) and
+moves on once its clock has run and the pose has got there (the V's centred, the roll joint at
+its target, the clamping V's joints settled), or :attr:`RotateExpert.PATIENCE` later. The shape
+joints of a centred robot get the operator's integral correction (their soft servos yield under
+a one-half hold), the expert's other memory.
 """
 
 from __future__ import annotations
@@ -39,7 +55,7 @@ import numpy as np
 from piratenav.control.config import ScriptedConfig
 from piratenav.control.moves import posture
 from piratenav.envs.actions import joint_ranges
-from piratenav.envs.common import clamp_limit, pipe_diameter_at
+from piratenav.envs.common import pipe_diameter_at
 from piratenav.errors import InputError
 from piratenav.pipes.route import roll_angle, wrap_angle
 from piratenav.robot import names as N
@@ -72,9 +88,9 @@ class RotateExpert:
     #: Roll-joint rate of a turn (rad/s).
     ROLL_RATE = 1.5
     #: Both halves' rolls within this of the goal (rad): stop swapping (the task's is 5°).
-    TOLERANCE = math.radians(3.0)
+    TOLERANCE = math.radians(4.0)
     #: The roll joint within this of its target ends a turn (rad).
-    TURN_TOLERANCE = math.radians(2.0)
+    TURN_TOLERANCE = math.radians(4.0)
     #: Durations (s): centring / uncentring (the operator's 1.0), opening a V to hover (0.3),
     #: clamping it again (0.5).
     POSTURE_TIME = 0.6
@@ -83,7 +99,7 @@ class RotateExpert:
     #: A wait after each turn and clamp (s; the operator's 0.1).
     SETTLE = 0.05
     #: Centring has ended when both V's are this far (0–1) from the standard clamp to the
-    #: centred posture (and clamped).
+    #: centred posture (or, 0.3 s after the ramp, their joints have settled).
     CENTRED = 0.85
     #: While the front V holds alone (the back's moves), bend_3 this much (rad) straighter than
     #: the centred posture: without it the front V slips down a vertical pipe it hangs in.
@@ -91,7 +107,7 @@ class RotateExpert:
     #: A V has clamped when its joints move slower than this (rad/s).
     SETTLED = 0.1
     #: A move that should have ended by its clock waits at most this long (s) for the pose.
-    PATIENCE = 1.0
+    PATIENCE = 0.5
 
     def __init__(self, env: object, config: ScriptedConfig | None = None) -> None:
         from piratenav.envs.rotate import RotateEnv
@@ -130,18 +146,6 @@ class RotateExpert:
     def _q(self) -> np.ndarray:
         return self.env.world.joint_angles()
 
-    def clamped(self) -> tuple[bool, bool]:
-        """(back, front): whether each V spans the pipe as the task counts a clamp
-        (:func:`~piratenav.envs.common.clamped_halves`)."""
-        world = self.env.world
-        w = world.data.xpos[world.wheel_bodies]
-        tol = self.env.config.clamp_tolerance
-        out = []
-        for a, apex, b in ((0, 1, 2), (3, 4, 5)):
-            limit = clamp_limit(world.robot, pipe_diameter_at(world.network, w[apex]), tol)
-            out.append(float(np.linalg.norm(w[a] - w[b])) <= limit)
-        return out[0], out[1]
-
     def _settled(self, joints: tuple[int, ...]) -> bool:
         """The ``joints`` (indices into JOINTS) have stopped moving."""
         world = self.env.world
@@ -156,7 +160,8 @@ class RotateExpert:
     def reset(self) -> None:
         """Start from the pose of the env's new episode."""
         self._bias = np.zeros(6)
-        self._enter(self._decide(start=True))
+        self._roll_target = 0.0
+        self._enter(self._decide())
 
     def _enter(self, phase: str) -> None:
         self._phase = phase
@@ -168,7 +173,7 @@ class RotateExpert:
             steps = max(1, math.ceil(abs(err) / self.STEP - 1e-6))
             self._roll_target = float(self._q()[N.ROLL_INDEX]) + err / steps
 
-    def _decide(self, start: bool = False) -> str:
+    def _decide(self) -> str:
         """The move a robot in this pose starts (module doc)."""
         q = self._q()
         centred = self._centredness() > 0.5
@@ -238,7 +243,8 @@ class RotateExpert:
         return self._phase
 
     def _turn_time(self) -> float:
-        turn = abs((self._roll_target if self._phase.startswith("front") else 0.0)
+        front = self._phase is not None and self._phase.startswith("front")
+        turn = abs((self._roll_target if front else 0.0)
                    - float(self._begin[N.ROLL_INDEX]))
         return max(0.3, turn / self.ROLL_RATE)
 
