@@ -35,7 +35,7 @@ from typing import Any
 from piratenav.io import atomic_write_text
 
 #: Default overrides per agent (the top level's card: scripted options).
-SETS = {"traverse": ["env.options=scripted"], "enter-turn": [], "back-turn": []}
+SETS = {"traverse": ["env.options=scripted"], "enter-turn": [], "back-turn": [], "rotate": []}
 
 
 def _done_demos(folder: Path, episodes: int) -> bool:
@@ -102,8 +102,8 @@ def _reasons(manifest: dict[str, Any], r: int) -> dict[str, int]:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--agent", choices=sorted(SETS), default="traverse",
-                    help="traverse (labels: the rules walker), enter-turn or back-turn (labels: "
-                         "the per-step scripted turn, piratenav.envs.expert)")
+                    help="traverse (labels: the rules walker), enter-turn, back-turn or rotate "
+                         "(labels: the per-step scripted move, piratenav.envs.expert)")
     ap.add_argument("--demos", type=Path, required=True,
                     help="the walker's demonstrations the first learner was cloned from")
     ap.add_argument("--policy", type=Path, required=True, help="round 1's learner (model zip)")

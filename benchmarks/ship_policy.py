@@ -64,10 +64,15 @@ RECIPES: dict[str, dict[str, Any]] = {
                   "overrides": {**_FINE_TUNE, "policy.model": "state-mlp",
                                 "policy.mlp_hidden": [256, 256], "bc.epochs": 60,
                                 "ppo.log_std_init": -2.3, "ppo.ent_coef": 0.0}},
-    # ``6+2+2``: the only rotate action space that replays the operator's clamp-swap-roll moves
-    "rotate": {"env": {"randomize": True, "success_halves": "both", "action_space": "6+2+2"},
-               "demos": 100,
-               "overrides": {**_FINE_TUNE, "ppo.log_std_init": -2.3, "ppo.ent_coef": 0.0}},
+    # ``6+2+2``: the only rotate action space that expresses the clamp-swap-roll moves; the
+    # per-step expert's episodes (cloning the operator's failed: 0 of 30); the previous action
+    # hidden; a state MLP as the turns'
+    "rotate": {"env": {"randomize": True, "success_halves": "both", "action_space": "6+2+2",
+                       "observe_previous_action": False},
+               "demos": 100, "expert": True,
+               "overrides": {**_FINE_TUNE, "policy.model": "state-mlp",
+                             "policy.mlp_hidden": [256, 256], "bc.epochs": 60,
+                             "ppo.log_std_init": -2.3, "ppo.ent_coef": 0.0}},
     # the operator's controls replay only with a servo-held clamp joint and all six wheels
     # (signed: the follow-the-leader pushes with wheel 4 backward); the start rolled as the
     # rotate option leaves it; the map's view of the turn; the previous action hidden against

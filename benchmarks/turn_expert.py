@@ -1,7 +1,7 @@
 """The per-step scripted turn (:func:`piratenav.envs.expert.expert_for`, DAgger's labeller)
 acting alone through ``env.step`` on the evaluation seeds: how good the labels are.
 
-    MUJOCO_GL=egl .venv/bin/python benchmarks/turn_expert.py [--agent enter-turn|back-turn]
+    MUJOCO_GL=egl .venv/bin/python benchmarks/turn_expert.py [--agent enter-turn|back-turn|rotate]
         [--episodes 50] [--seed 0] [--json]
 
 The env is the agent's recipe's (``benchmarks/ship_policy.py``) with domain
@@ -21,6 +21,10 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 
+ENV_IDS = {"enter-turn": "piratenav/EnterTurn-v0", "back-turn": "piratenav/BackTurn-v0",
+           "rotate": "piratenav/Rotate-v0"}
+
+
 def main(argv: list[str] | None = None) -> int:
     import gymnasium as gym
 
@@ -30,14 +34,13 @@ def main(argv: list[str] | None = None) -> int:
     from ship_policy import RECIPES
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--agent", choices=("enter-turn", "back-turn"), default="enter-turn")
+    ap.add_argument("--agent", choices=tuple(ENV_IDS), default="enter-turn")
     ap.add_argument("--episodes", type=int, default=50)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     env_options = {**RECIPES[args.agent]["env"], "randomize": True, "success_rule": "held"}
-    env_id = "piratenav/EnterTurn-v0" if args.agent == "enter-turn" else "piratenav/BackTurn-v0"
-    env = gym.make(env_id, **env_options).unwrapped
+    env = gym.make(ENV_IDS[args.agent], **env_options).unwrapped
     expert = expert_for(env)
     t0 = time.perf_counter()
     rows = []
@@ -67,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(json.dumps(out))
     else:
-        print(f"per-step scripted turn: {out['success_rate']:.1%} of {n} "
+        print(f"per-step expert ({args.agent}): {out['success_rate']:.1%} of {n} "
               f"(wrong target {out['wrong_target_rate']:.1%}), {out['wall_s']} s")
         for c, v in out["by_configuration"].items():
             print(f"  {c}: {v:.1%}")

@@ -173,3 +173,12 @@ def test_back_turn_map_state_places_the_robot_in_the_bend() -> None:
     axis_out, coords = m[6:9], m[9:].reshape(8, 2)
     assert axis_out[0] > 0.8
     assert coords[0, 0] < -0.1 and coords[-1, 1] > 0.2
+
+
+def test_expert_for_picks_the_rotate_expert() -> None:
+    from piratenav.envs.rotate_expert import RotateExpert
+    from tests.envs.helpers import ROTATE
+
+    env = gym.make(ROTATE, action_space="6+2+2", randomize=False).unwrapped
+    assert isinstance(expert_for(env), RotateExpert)
+    assert isinstance(expert_for(gym.make(TURN, **ENV)), EnterTurnExpert)

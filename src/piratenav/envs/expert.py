@@ -36,7 +36,8 @@ with the same **pull** (wheels at the robot's top speed), then, once the rear ti
 ``slow_speed``, until the task counts a V clamped in the exit pipe. Into an exit pipe that
 rises (its axis within 45° of up) the pull stalls against gravity with one V clamped, so the
 expert **climbs** instead from the start: both V's clamped, every wheel at full speed. The
-expert reads the exit from the task's goal; :func:`expert_for` picks the class for an env.
+expert reads the exit from the task's goal. :func:`expert_for` picks the class for an env,
+Rotate-v0's (:class:`~piratenav.envs.rotate_expert.RotateExpert`) included.
 """
 
 from __future__ import annotations
@@ -49,6 +50,7 @@ from piratenav.control import ScriptedConfig, ScriptedController
 from piratenav.control.moves import posture
 from piratenav.control.turning import turn_path
 from piratenav.envs.actions import joint_ranges
+from piratenav.envs.rotate_expert import RotateExpert
 from piratenav.errors import InputError
 from piratenav.pipes.route import plan_scripted_route, route_line
 from piratenav.robot import names as N
@@ -255,11 +257,16 @@ class BackTurnExpert(EnterTurnExpert):
         return self._normalised(targets, np.full(6, speed))
 
 
-def expert_for(env: object) -> EnterTurnExpert:
+def expert_for(env: object) -> EnterTurnExpert | RotateExpert:
     """The per-step expert of ``env``: :class:`EnterTurnExpert` for EnterTurn-v0,
-    :class:`BackTurnExpert` for BackTurn-v0 (:class:`InputError` otherwise)."""
+    :class:`BackTurnExpert` for BackTurn-v0, :class:`~piratenav.envs.rotate_expert.RotateExpert`
+    for Rotate-v0 (:class:`InputError` otherwise)."""
     from piratenav.envs.back_turn import BackTurnEnv
+    from piratenav.envs.rotate import RotateEnv
 
-    if isinstance(getattr(env, "unwrapped", env), BackTurnEnv):
+    unwrapped = getattr(env, "unwrapped", env)
+    if isinstance(unwrapped, BackTurnEnv):
         return BackTurnExpert(env)
+    if isinstance(unwrapped, RotateEnv):
+        return RotateExpert(env)
     return EnterTurnExpert(env)

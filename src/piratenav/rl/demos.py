@@ -65,7 +65,7 @@ episodes (the walker's demonstrations, earlier rounds) first, so ``train --demos
 aggregate; the manifest's ``dagger`` entry lists the rounds (policy, β, seed, episodes, decisions, the
 learner's own success on them) and keeps the walker's recording's figures.
 
-DAgger for enter-turn and back-turn works the same way with another labeller: the operator
+DAgger for enter-turn, back-turn and rotate works the same way with another labeller: the operator
 cannot be asked what it would do in a state it did not reach itself (it remembers its phase), so
 the labels come from :func:`~piratenav.envs.expert.expert_for`, the same turn as a per-step
 policy that reads its phase off the pose (:func:`record_turn_episode`; the env must be the
@@ -90,7 +90,7 @@ from piratenav.io import atomic_write_bytes, atomic_write_text
 
 MANIFEST = "manifest.json"
 #: The agents with a per-step expert (:func:`~piratenav.envs.expert.expert_for`).
-EXPERT_AGENTS = ("enter-turn", "back-turn")
+EXPERT_AGENTS = ("enter-turn", "back-turn", "rotate")
 #: The demonstrations' seed stream: the last env index of the last resume of run seed S.
 _DEMO_ENV_INDEX = 63
 _DEMO_RESUME = 4095
@@ -298,7 +298,7 @@ def record_top_episode(env: Any, seed: int, model: Any = None, beta: float = 0.0
 
 
 def record_turn_episode(env: Any, seed: int, model: Any, beta: float = 0.0) -> Recording:
-    """DAgger for EnterTurn-v0 and BackTurn-v0: reset ``env`` (unwrapped) with ``seed`` and step
+    """DAgger for EnterTurn-v0, BackTurn-v0 and Rotate-v0: reset ``env`` (unwrapped) with ``seed`` and step
     it with the learner ``model``'s mean action, every visited observation labelled with the
     action of the per-step scripted turn (:func:`~piratenav.envs.expert.expert_for`) in that
     state; with probability ``beta`` a step executes the label instead (``executed``: what ran).
@@ -377,7 +377,7 @@ def record_demos(agent: str, episodes: int, out: str | Path, seed: int = 0,
     """Record ``episodes`` successful operator episodes of ``agent`` into ``out`` (trying at most
     ``max_attempts`` seeds, default 3·episodes + 5) and return the manifest; ``noise`` and
     ``noise_fraction``: the executed actions' noise; ``expert``: the per-step expert's
-    episodes instead of the operator's (enter-turn, back-turn). With ``dagger_policy``
+    episodes instead of the operator's (enter-turn, back-turn, rotate). With ``dagger_policy``
     ``episodes`` DAgger roll-outs of that model instead, every one kept, after the episodes of
     the ``aggregate`` folder (see the module doc)."""
     import time
