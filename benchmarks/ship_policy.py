@@ -88,6 +88,11 @@ RECIPES: dict[str, dict[str, Any]] = {
 }
 
 
+#: Per agent: the per-step expert that labels its demonstrations and DAgger rounds.
+EXPERTS = {"enter-turn": "expert.EnterTurnExpert", "back-turn": "expert.BackTurnExpert",
+           "rotate": "rotate_expert.RotateExpert"}
+
+
 def _recipe(agent: str) -> dict[str, Any]:
     if agent not in RECIPES:
         raise SystemExit(f"agent: one of {', '.join(RECIPES)}")
@@ -277,6 +282,7 @@ def cmd_ship(agent: str, args: argparse.Namespace) -> dict[str, Any]:
                   "replay_success_rate": manifest["replay_success_rate"],
                   "seed": manifest["seed"], "env": manifest["env"],
                   "noise": manifest.get("noise"),
+                  **({"labeller": manifest["labeller"]} if "labeller" in manifest else {}),
                   **_operator_part(manifest)},
         "timesteps": timesteps,
         "wall_time": float(state.get("wall_time", summary.get("wall_time", 0.0))),
@@ -367,17 +373,21 @@ def card_md(card: dict[str, Any]) -> str:
     noisy = (f", the robot executing the operator's action plus Gaussian noise of std "
              f"{noise['std']:g} on {_pct(noise['fraction'])} of the steps, labelled with the "
              "operator's own action" if noise.get("std") else "")
+    expert = EXPERTS.get(agent, "expert.EnterTurnExpert")
+    who, how = (("The per-step expert's", f"`piratenav demos --expert`, `piratenav.envs."
+                                        f"{expert}`") if d.get("labeller") == "expert"
+                else ("The scripted operator's", "`piratenav demos`"))
     lines.append(
-        f"1. The scripted operator's successful episodes, recorded in the task's own observation "
-        f"and action space (`piratenav demos`{noisy}): "
+        f"1. {who} successful episodes, recorded in the task's own observation "
+        f"and action space ({how}{noisy}): "
         f"{d.get('operator_episodes', d.get('episodes'))} of "
-        f"{d.get('attempts')} tried (operator success {_pct(d.get('operator_success_rate'))}; "
+        f"{d.get('attempts')} tried (success {_pct(d.get('operator_success_rate'))}; "
         f"{_pct(d.get('operator_replay_success_rate', d.get('replay_success_rate')))} of them "
         "also succeed replayed through `env.step`).")
     dg = card.get("dagger")
     lines.append(
         f"2. Behaviour cloning of their actions ({card['config']['bc']['epochs']} epochs, "
-        "log-likelihood of the operator's action under the policy's Gaussian; the value head "
+        "log-likelihood of the labelled action under the policy's Gaussian; the value head "
         "regresses the demonstrations' returns).")
     if dg:
         rounds = dg["rounds"]
@@ -385,8 +395,8 @@ def card_md(card: dict[str, Any]) -> str:
             f"   Then **DAgger** (Ross, Gordon & Bagnell 2011), {len(rounds)} rounds "
             f"(`benchmarks/dagger_traverse.py --agent {agent}`): each rolls the current clone "
             f"out with its mean action on {rounds[0]['episodes']} fresh training-side "
-            "scenarios, labels every state it visits with the per-step scripted turn "
-            "(`piratenav.envs.expert.EnterTurnExpert`), adds them to everything before and "
+            "scenarios, labels every state it visits with the per-step expert "
+            f"(`piratenav.envs.{expert}`), adds them to everything before and "
             "clones again. The learner's own success on its roll-outs, round by round: "
             + ", ".join(_pct(r["learner_success_rate"]) for r in rounds)
             + f"; the last aggregate holds {rounds[-1]['aggregate_episodes']} episodes, "

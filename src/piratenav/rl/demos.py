@@ -523,7 +523,9 @@ def dagger_manifest(config: Any, earlier: dict[str, Any] | None, rows: list[dict
         "seed": earlier["seed"], "attempts": earlier["attempts"],
         "episodes": len(earlier["episodes"]),
         "decisions": int(sum(r["steps"] for r in earlier["episodes"])),
-        "operator_success_rate": earlier["operator_success_rate"]} if earlier else None)
+        "operator_success_rate": earlier["operator_success_rate"],
+        **({"labeller": earlier["labeller"]} if "labeller" in earlier else {})}
+        if earlier else None)
     rounds = [*prior.get("rounds", []), {"round": len(prior.get("rounds", [])) + 1, **rnd}]
     for row in new:
         row["round"] = rounds[-1]["round"]
@@ -531,6 +533,8 @@ def dagger_manifest(config: Any, earlier: dict[str, Any] | None, rows: list[dict
                          walker["attempts"] if walker else 0, rows + new)
     if walker:
         base["operator_success_rate"] = walker["operator_success_rate"]
+        if "labeller" in walker:
+            base["labeller"] = walker["labeller"]
     return base | {"dagger": {"walker": walker, "rounds": rounds}}
 
 
