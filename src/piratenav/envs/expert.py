@@ -130,16 +130,10 @@ class EnterTurnExpert:
         targets[N.ROLL_INDEX] = self.roll_target
         wheels = np.zeros(6)
         if phase in ("drive", "approach"):
-            e = ctl._e()
-            for k, v in posture(robot, e, -e, "both", robot.clamp_overbend).items():
-                targets[k] = v
-            targets[1] = -0.5 * q[0]  # symmetric V's, as the forced clamp keeps them
-            targets[3] = targets[5] = -0.5 * q[4]
             tip_a = float(ctl.turn_coords(bend, ctl.tip())[0])
             left = (cfg.exit_offset - cfg.turn_radius - 0.01) - tip_a
             slow = phase == "approach" and left <= cfg.slow_distance
-            wheels[:] = cfg.slow_speed if slow else cfg.drive_speed
-            return self._normalised(targets, wheels)
+            return self._both_clamped(cfg.slow_speed if slow else cfg.drive_speed)
         e = ctl._e(bend.diameter)
         if phase == "pull":
             path = turn_path(e - cfg.wall_gap, cfg.turn_radius, cfg.exit_offset)
@@ -167,6 +161,20 @@ class EnterTurnExpert:
                 targets[k] = v
             targets[3] = ctl.heading(bend, 2) - (math.pi / 2.0 - self._front[3])
         return self._normalised(targets, wheels)
+
+    def _both_clamped(self, speed: float) -> np.ndarray:
+        """Both V's in the standard clamp, symmetric (as the forced clamp keeps them), the roll
+        held, every wheel at ``speed``."""
+        ctl, robot = self._ctl(), self.env.world.robot
+        q = ctl.q()
+        targets = np.zeros(6)
+        targets[N.ROLL_INDEX] = self.roll_target
+        e = ctl._e()
+        for k, v in posture(robot, e, -e, "both", robot.clamp_overbend).items():
+            targets[k] = v
+        targets[1] = -0.5 * q[0]
+        targets[3] = targets[5] = -0.5 * q[4]
+        return self._normalised(targets, np.full(6, speed))
 
     def _normalised(self, targets: np.ndarray, wheels: np.ndarray) -> np.ndarray:
         amap = self.env.task.action_map
@@ -242,19 +250,11 @@ class BackTurnExpert(EnterTurnExpert):
     def action(self) -> np.ndarray:
         """The normalised action of the phase now (clipped to [−1, 1])."""
         phase = self.phase()
-        if phase not in ("out", "climb"):
-            return super().action()
-        ctl, robot = self._ctl(), self.env.world.robot
-        q = ctl.q()
-        targets = np.zeros(6)
-        targets[N.ROLL_INDEX] = self.roll_target
-        e = ctl._e()
-        for k, v in posture(robot, e, -e, "both", robot.clamp_overbend).items():
-            targets[k] = v
-        targets[1] = -0.5 * q[0]
-        targets[3] = targets[5] = -0.5 * q[4]
-        speed = robot.wheel_max_speed if phase == "climb" else self.cfg.slow_speed
-        return self._normalised(targets, np.full(6, speed))
+        if phase == "climb":
+            return self._both_clamped(self.env.world.robot.wheel_max_speed)
+        if phase == "out":
+            return self._both_clamped(self.cfg.slow_speed)
+        return super().action()
 
 
 def expert_for(env: object) -> EnterTurnExpert | RotateExpert:
