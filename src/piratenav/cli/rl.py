@@ -105,22 +105,20 @@ def _cmd_demos(args: argparse.Namespace) -> int:
                             noise_fraction=args.noise_fraction, dagger_policy=args.dagger_policy,
                             beta=args.beta, aggregate=args.aggregate, expert=args.expert)
     n = len(manifest["episodes"])
+    summary = {k: v for k, v in manifest.items() if k != "episodes"} | {
+        "recorded": n, "out": str(args.out)}
     if args.dagger_policy is not None:
         last = manifest["dagger"]["rounds"][-1]
-        labeller = "the walker" if args.agent == "traverse" else "the per-step scripted turn"
-        print_result(args.json, {k: v for k, v in manifest.items() if k != "episodes"} | {
-            "recorded": n, "out": str(args.out)},
-                     f"{args.agent}: DAgger round {last['round']}: {last['episodes']} roll-outs "
-                     f"of {args.dagger_policy} ({last['decisions']} decisions labelled by "
-                     f"{labeller}, the learner reached the target in "
-                     f"{100 * last['learner_success_rate']:.0f}%); {n} episodes in {args.out}")
-        return 0
-    print_result(args.json, {k: v for k, v in manifest.items() if k != "episodes"} | {
-        "recorded": n, "out": str(args.out)},
-                 f"{args.agent}: {n} successful {'expert' if args.expert else 'operator'} "
-                 f"episodes of {manifest['attempts']} "
-                 f"tried in {args.out}; replayed through env.step, "
-                 f"{100 * manifest['replay_success_rate']:.0f}% succeed")
+        labeller = "the walker" if args.agent == "traverse" else "the per-step expert"
+        line = (f"{args.agent}: DAgger round {last['round']}: {last['episodes']} roll-outs of "
+                f"{args.dagger_policy} ({last['decisions']} decisions labelled by {labeller}, "
+                f"the learner reached the target in {100 * last['learner_success_rate']:.0f}%); "
+                f"{n} episodes in {args.out}")
+    else:
+        line = (f"{args.agent}: {n} successful {'expert' if args.expert else 'operator'} "
+                f"episodes of {manifest['attempts']} tried in {args.out}; replayed through "
+                f"env.step, {100 * manifest['replay_success_rate']:.0f}% succeed")
+    print_result(args.json, summary, line)
     return 0
 
 

@@ -18,7 +18,7 @@ that point along the exit axis, ``clamp`` = −‖p0 − p2‖⁴, ``end`` = +50
 ``forced_clamp`` switches §6.3's forced clamping (the clamp joint velocity-driven) on or off.
 
 Map state (``map_state``, beyond the thesis, as EnterTurn-v0's): the 25 values of
-:data:`~piratenav.envs.enter_turn.MAP_STATE_FIELDS` for the bend being left — the junction
+:data:`~piratenav.envs.common.MAP_STATE_FIELDS` for the bend being left — the junction
 centre relative to the front tip, the incoming axis and the exit axis in the front section's
 frame, and the rear tip's, wheels' and front tip's coordinates along both axes from the
 junction: where each part of the robot is in the turn, as a robot with a map and odometry
@@ -32,8 +32,15 @@ from dataclasses import dataclass
 import numpy as np
 from pydantic import Field, model_validator
 
-from piratenav.envs.base import Episode, PirateEnv, StateField
-from piratenav.envs.common import ReachTask, bend_spec, check_static, scenario_bend, static_spec
+from piratenav.envs.base import Episode, PirateEnv
+from piratenav.envs.common import (
+    MapStateTask,
+    ReachTask,
+    bend_spec,
+    check_static,
+    scenario_bend,
+    static_spec,
+)
 from piratenav.envs.config import DriveActionSpace, DriveConfig, check_span
 from piratenav.envs.scenarios import (
     BendKind,
@@ -47,7 +54,6 @@ from piratenav.envs.scenarios import (
 from piratenav.pipes.elements import TeeOrientation
 from piratenav.pipes.goals import outlets
 from piratenav.pipes.network import PipeNetwork
-from piratenav.sim.sensors import SensorReading
 from piratenav.validation import Probability
 
 #: Straights on the exit outlet: the whole robot (~0.54 m) plus margins fits past the bend.
@@ -102,7 +108,7 @@ def exit_port(network: PipeNetwork, bend: int, rng: np.random.Generator | None =
     return turning[int(rng.integers(len(turning)))]
 
 
-class BackTurnTask(ReachTask[BackTurnConfig, ExitGoal]):
+class BackTurnTask(MapStateTask, ReachTask[BackTurnConfig, ExitGoal]):
     """Get the whole robot out of the bend (see module doc)."""
 
     name = "back_turn"
@@ -116,23 +122,10 @@ class BackTurnTask(ReachTask[BackTurnConfig, ExitGoal]):
         return ExitGoal(bend, port, p.pos, p.dir, junction(network, bend),
                         travel_in(network, bend))
 
-    def extra_state_fields(self) -> list[StateField]:
-        from piratenav.envs.enter_turn import MAP_STATE_FIELDS
-
-        extra = MAP_STATE_FIELDS if self.config.map_state else []
-        return super().extra_state_fields() + list(extra)
-
-    def extra_state(self, reading: SensorReading) -> list[np.ndarray]:
-        from piratenav.envs.enter_turn import map_state
-
-        out = super().extra_state(reading)
-        if self.config.map_state:
-            g = self.goal
-            assert g is not None and g.junction is not None and g.axis_in is not None
-            points = np.vstack([self.rear()[None], reading.wheel_positions, self.front()[None]])
-            out.append(map_state(g.junction, g.axis_in, g.axis, reading.module_quats[-1],
-                                 points, self.front()))
-        return out
+    def map_frame(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        g = self.goal
+        assert g is not None and g.junction is not None and g.axis_in is not None
+        return g.junction, g.axis_in, g.axis
 
     def remaining(self) -> float:
         g = self.goal

@@ -6,12 +6,12 @@ from __future__ import annotations
 
 import math
 from abc import abstractmethod
-from typing import Callable, ClassVar, Literal
+from typing import Any, Callable, ClassVar, Literal
 
 import numpy as np
 
 from piratenav.envs import rewards
-from piratenav.envs.base import DriveCfgT, DriveTask, Evaluation, GoalT
+from piratenav.envs.base import DriveCfgT, DriveTask, Evaluation, GoalT, StateField
 from piratenav.envs.config import EnvConfig
 from piratenav.envs.scenarios import (
     BEND_PRESETS,
@@ -140,6 +140,67 @@ class HeldSuccess:
         if self._since is None:
             self._since = time
         return time - self._since >= config.hold_seconds - 1e-9
+
+
+#: Bound of the map state's lengths (m); values are clipped.
+MAP_BOUND = 2.0
+MAP_STATE_FIELDS: list[StateField] = [
+    StateField("bend_offset", 3, -MAP_BOUND, MAP_BOUND, "m",
+               "junction centre − front tip, front section's frame (map + odometry)"),
+    StateField("bend_in_axis", 3, -1.0, 1.0, "1", "incoming pipe axis, front section's frame"),
+    StateField("bend_out_axis", 3, -1.0, 1.0, "1", "target outlet's axis, front section's frame"),
+    StateField("turn_coordinates", 16, -MAP_BOUND, MAP_BOUND, "m",
+               "(p − junction)·in and (p − junction)·out of the rear tip, wheels 0–5, front tip"),
+]
+
+
+def section_frame(quat: np.ndarray) -> np.ndarray:
+    """Rotation matrix (columns: the section's axes in the world frame) of a unit quaternion
+    (w, x, y, z)."""
+    w, x, y, z = (float(v) for v in quat)
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def map_state(junction_centre: np.ndarray, axis_in: np.ndarray, axis_out: np.ndarray,
+              front_quat: np.ndarray, points: np.ndarray, front_tip: np.ndarray) -> np.ndarray:
+    """The 25 values of :data:`MAP_STATE_FIELDS`; ``points``: rear tip, wheels 0–5, front tip
+    (world, m)."""
+    to_front = section_frame(front_quat).T
+    rel = np.asarray(points, float) - junction_centre
+    return np.concatenate([to_front @ (junction_centre - front_tip), to_front @ axis_in,
+                           to_front @ axis_out,
+                           np.stack([rel @ axis_in, rel @ axis_out], axis=1).ravel()])
+
+
+class MapStateTask:
+    """Mixin for a turn's tasks (put before the task base): with ``config.map_state`` on,
+    ``state`` ends with :data:`MAP_STATE_FIELDS` of the bend :meth:`map_frame` names — what a
+    robot that carries a map of the network and knows its pose (odometry) says of the bend,
+    where each part of the robot is in the turn (beyond the thesis, whose observation leaves
+    that to the image)."""
+
+    def map_frame(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(junction centre, incoming axis, outgoing axis) of the bend (world frame)."""
+        raise NotImplementedError
+
+    def extra_state_fields(self) -> list[StateField]:
+        task: Any = self  # a Task subclass: its config, the base's fields
+        extra = MAP_STATE_FIELDS if task.config.map_state else []
+        return super().extra_state_fields() + list(extra)  # type: ignore[misc]
+
+    def extra_state(self, reading: SensorReading) -> list[np.ndarray]:
+        task: Any = self
+        out: list[np.ndarray] = super().extra_state(reading)  # type: ignore[misc]
+        if task.config.map_state:
+            junction_centre, axis_in, axis_out = self.map_frame()
+            front = task.front()
+            points = np.vstack([task.rear()[None], reading.wheel_positions, front[None]])
+            out.append(map_state(junction_centre, axis_in, axis_out, reading.module_quats[-1],
+                                 points, front))
+        return out
 
 
 class ReachTask(DriveTask[DriveCfgT, GoalT]):

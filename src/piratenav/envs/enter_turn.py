@@ -59,7 +59,11 @@ from pydantic import Field, model_validator
 from piratenav.envs import rewards
 from piratenav.envs.base import DriveTask, Episode, Evaluation, PirateEnv, StateField
 from piratenav.envs.common import (
+    MAP_STATE_FIELDS,  # noqa: F401  (re-exported: the map state's fields, documented here)
     HeldSuccess,
+    MapStateTask,
+    map_state,  # noqa: F401
+    section_frame,  # noqa: F401
     bend_spec,
     check_static,
     clamped_halves,
@@ -114,39 +118,6 @@ GOAL_FIELDS: dict[str, StateField] = {
     "position": StateField("goal_position", 3, -POSITION_BOUND, POSITION_BOUND, "m",
                            "target position − front tip position, world frame"),
 }
-
-
-#: Bound of the map state's lengths (m); values are clipped.
-MAP_BOUND = 2.0
-MAP_STATE_FIELDS: list[StateField] = [
-    StateField("bend_offset", 3, -MAP_BOUND, MAP_BOUND, "m",
-               "junction centre − front tip, front section's frame (map + odometry)"),
-    StateField("bend_in_axis", 3, -1.0, 1.0, "1", "incoming pipe axis, front section's frame"),
-    StateField("bend_out_axis", 3, -1.0, 1.0, "1", "target outlet's axis, front section's frame"),
-    StateField("turn_coordinates", 16, -MAP_BOUND, MAP_BOUND, "m",
-               "(p − junction)·in and (p − junction)·out of the rear tip, wheels 0–5, front tip"),
-]
-
-
-def section_frame(quat: np.ndarray) -> np.ndarray:
-    """Rotation matrix (columns: the section's axes in the world frame) of a unit quaternion
-    (w, x, y, z)."""
-    w, x, y, z = (float(v) for v in quat)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
-
-
-def map_state(junction_centre: np.ndarray, axis_in: np.ndarray, axis_out: np.ndarray,
-              front_quat: np.ndarray, points: np.ndarray, front_tip: np.ndarray) -> np.ndarray:
-    """The 25 values of :data:`MAP_STATE_FIELDS`; ``points``: rear tip, wheels 0–5, front tip
-    (world, m)."""
-    to_front = section_frame(front_quat).T
-    rel = np.asarray(points, float) - junction_centre
-    return np.concatenate([to_front @ (junction_centre - front_tip), to_front @ axis_in,
-                           to_front @ axis_out,
-                           np.stack([rel @ axis_in, rel @ axis_out], axis=1).ravel()])
 
 
 class EnterTurnConfig(DriveConfig):
@@ -263,7 +234,7 @@ def turn_goal(network: PipeNetwork, bend: int, goal: Goal | None = None, port: i
                     tuple(e.ports[p].pos for p in order), j, travel_in(network, bend))
 
 
-class EnterTurnTask(DriveTask[EnterTurnConfig, TurnGoal]):
+class EnterTurnTask(MapStateTask, DriveTask[EnterTurnConfig, TurnGoal]):
     """Reach the target past a bend (see module doc)."""
 
     name = "enter_turn"
@@ -276,19 +247,10 @@ class EnterTurnTask(DriveTask[EnterTurnConfig, TurnGoal]):
         return turn_goal(network, bend, goal, port, c.effective_target_distance,
                          any_outlet=c.goal == "none")
 
-    def extra_state_fields(self) -> list[StateField]:
-        extra = MAP_STATE_FIELDS if self.config.map_state else []
-        return super().extra_state_fields() + list(extra)
-
-    def extra_state(self, reading: SensorReading) -> list[np.ndarray]:
-        out = super().extra_state(reading)
-        if self.config.map_state:
-            g = self.goal
-            assert g is not None and g.junction is not None and g.axis_in is not None
-            points = np.vstack([self.rear()[None], reading.wheel_positions, self.front()[None]])
-            out.append(map_state(g.junction, g.axis_in, g.axes[0], reading.module_quats[-1],
-                                 points, self.front()))
-        return out
+    def map_frame(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        g = self.goal
+        assert g is not None and g.junction is not None and g.axis_in is not None
+        return g.junction, g.axis_in, g.axes[0]
 
     def goal_fields(self) -> list[StateField]:
         v = self.config.goal

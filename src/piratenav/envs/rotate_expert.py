@@ -49,6 +49,7 @@ a one-half hold), the expert's other memory.
 from __future__ import annotations
 
 import math
+from typing import Callable
 
 import numpy as np
 
@@ -290,32 +291,15 @@ class RotateExpert:
         elif phase.startswith("front"):
             for k in (0, 1):
                 targets[k] = z[k]
-            hover = {3: 0.0, 4: tilt, 5: -tilt}
-            if phase == "front release":
-                ramp(hover, self.RELEASE_TIME)
-                targets[N.ROLL_INDEX] = begin[N.ROLL_INDEX]
-            elif phase == "front turn":
-                for k, v in hover.items():
-                    targets[k] = v
-                ramp({N.ROLL_INDEX: self._roll_target}, self._turn_time())
-            else:
-                ramp({k: z[k] for k in (3, 4, 5)}, self.CLAMP_TIME)
-                targets[N.ROLL_INDEX] = self._roll_target
+            self._half_move(phase, targets, ramp, {3: 0.0, 4: tilt, 5: -tilt},
+                            {k: z[k] for k in (3, 4, 5)}, float(begin[N.ROLL_INDEX]),
+                            self._roll_target)
         else:  # back moves
             for k in (3, 4, 5):
                 targets[k] = z[k]
             targets[3] += self.FRONT_HOLD_OFFSET
-            hover = {0: tilt, 1: 0.0}
-            if phase == "back release":
-                ramp(hover, self.RELEASE_TIME)
-                targets[N.ROLL_INDEX] = begin[N.ROLL_INDEX]
-            elif phase == "back turn":
-                for k, v in hover.items():
-                    targets[k] = v
-                ramp({N.ROLL_INDEX: 0.0}, self._turn_time())
-            else:
-                ramp({k: z[k] for k in (0, 1)}, self.CLAMP_TIME)
-                targets[N.ROLL_INDEX] = 0.0
+            self._half_move(phase, targets, ramp, {0: tilt, 1: 0.0},
+                            {k: z[k] for k in (0, 1)}, float(begin[N.ROLL_INDEX]), 0.0)
         if integrate:
             mask = np.array([False, True, False, True, False, True])
             dt = self.env.config.control_dt
@@ -330,6 +314,23 @@ class RotateExpert:
         switches = [speed if back_f else -1.0, speed if front_f else -1.0,
                     1.0 if back_free else -1.0, 1.0 if front_free else -1.0]
         return self._normalised(targets, switches)
+
+    def _half_move(self, phase: str, targets: np.ndarray,
+                   ramp: Callable[[dict[int, float], float], None], hover: dict[int, float],
+                   clamp: dict[int, float], roll_from: float, roll_to: float) -> None:
+        """One half's release (ramp to ``hover``), turn (hover held, the roll joint ramps from
+        ``roll_from`` to ``roll_to``) or clamp (ramp to ``clamp``, the centred posture, the
+        roll joint at ``roll_to``)."""
+        if phase.endswith("release"):
+            ramp(hover, self.RELEASE_TIME)
+            targets[N.ROLL_INDEX] = roll_from
+        elif phase.endswith("turn"):
+            for k, v in hover.items():
+                targets[k] = v
+            ramp({N.ROLL_INDEX: roll_to}, self._turn_time())
+        else:
+            ramp(clamp, self.CLAMP_TIME)
+            targets[N.ROLL_INDEX] = roll_to
 
     def _normalised(self, targets: np.ndarray, switches: list[float]) -> np.ndarray:
         ranges = joint_ranges(self.env.world.robot)
