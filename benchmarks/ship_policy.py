@@ -198,18 +198,32 @@ def _eval(agent: str, model: Path, episodes: int, seed: int, deterministic: bool
     return {k: v for k, v in ev.items() if k != "policy"}
 
 
-def _dagger_info(path: Path, model: Path) -> dict[str, Any]:
-    """The card's account of the DAgger rounds (``dagger.json`` at ``path``) up to the round
-    ``model`` comes from."""
-    log = json.loads(path.read_text())
-    used = [r for r in log["rounds"] if Path(r["model"]).parent in model.parents]
-    last = used[0]["round"] if used else len(log["rounds"])
-    return {"command": log.get("command"), "demos": log["demos"], "policy": log["policy"],
-            "rounds": [{k: r[k] for k in ("round", "episodes", "decisions",
-                                          "learner_success_rate", "aggregate_episodes",
-                                          "aggregate_decisions", "rollout_wall_time",
-                                          "clone_wall_time")}
-                       for r in log["rounds"] if r["round"] <= last]}
+def _dagger_info(paths: list[Path], model: Path) -> dict[str, Any]:
+    """The card's account of the DAgger rounds up to the round ``model`` comes from: the
+    ``dagger.json`` at each of ``paths`` in order, each later one continuing from a round of the
+    one before (its first learner; rounds numbered on)."""
+    logs = [json.loads(p.read_text()) for p in paths]
+    rounds: list[dict[str, Any]] = []
+    for i, log in enumerate(logs):
+        if i + 1 < len(logs):  # up to the round the next log continues from
+            nxt = Path(logs[i + 1]["policy"]).parent
+            kept = [r for r in log["rounds"] if r["round"] <= next(
+                (q["round"] for q in log["rounds"] if Path(q["model"]).parent == nxt),
+                len(log["rounds"]))]
+        else:
+            used = [r for r in log["rounds"] if Path(r["model"]).parent in model.parents]
+            last = used[0]["round"] if used else len(log["rounds"])
+            kept = [r for r in log["rounds"] if r["round"] <= last]
+        offset = len(rounds)
+        rounds += [{k: r[k] for k in ("episodes", "decisions", "learner_success_rate",
+                                      "aggregate_episodes", "aggregate_decisions",
+                                      "rollout_wall_time", "clone_wall_time")}
+                   | {"round": r["round"] + offset} for r in kept]
+    first = logs[0]
+    return {"command": first.get("command"), "demos": first["demos"], "policy": first["policy"],
+            **({"continued": [log.get("command") for log in logs[1:]]} if len(logs) > 1
+               else {}),
+            "rounds": rounds}
 
 
 def _operator_part(manifest: dict[str, Any]) -> dict[str, Any]:
@@ -267,7 +281,8 @@ def cmd_ship(agent: str, args: argparse.Namespace) -> dict[str, Any]:
     sampled = _eval(agent, model, args.episodes, TEST_SEED, False, args.workers)
     selection = json.loads((out / "selection.json").read_text()) \
         if (out / "selection.json").exists() else None
-    dagger = _dagger_info(Path(args.dagger_log), model) if args.dagger_log else None
+    dagger = _dagger_info([Path(p) for p in args.dagger_log], model) if args.dagger_log \
+        else None
     card = {
         "agent": agent,
         "env_id": config.env_id,
@@ -460,7 +475,7 @@ def cmd_card(agent: str, args: argparse.Namespace) -> dict[str, Any]:
     card = json.loads((ship / "card.json").read_text())
     if args.dagger_log:  # refresh the DAgger account and the operator's share of the demos
         model = Path(card["selection"]["best"]["model"]) if card.get("selection") else ship
-        card["dagger"] = _dagger_info(Path(args.dagger_log), model)
+        card["dagger"] = _dagger_info([Path(p) for p in args.dagger_log], model)
         manifest = json.loads((demos_dir(agent, args) / "manifest.json").read_text())
         card["demos"].update(_operator_part(manifest))
         (ship / "card.json").write_text(json.dumps(card, indent=1) + "\n")
@@ -492,8 +507,10 @@ def main() -> None:
                              "does worse than the scripted move there; measure with "
                              "benchmarks/traverse_table.py)")
     parser.add_argument("--hierarchy-note", help="card: the measurement behind --in-hierarchy")
-    parser.add_argument("--dagger-log", help="ship: the dagger.json of the DAgger rounds the "
-                        "model comes from (benchmarks/dagger_traverse.py), for the card")
+    parser.add_argument("--dagger-log", action="append", metavar="DAGGER.json",
+                        help="ship: the dagger.json of the DAgger rounds the model comes from "
+                             "(benchmarks/dagger_traverse.py), for the card; again for a run "
+                             "that continued an earlier one's round (in order)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="train: a config field on top of the recipe (repeatable)")
     parser.add_argument("--episodes", type=int, default=200)

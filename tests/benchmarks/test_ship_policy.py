@@ -60,3 +60,26 @@ def test_card_of_a_dagger_model_names_its_rounds() -> None:
     text = ship_policy.card_md(card)
     assert "**DAgger**" in text and "2 rounds" in text and "45.0%, 70.0%" in text
     assert "python benchmarks/dagger_traverse.py --agent enter-turn" in text
+
+
+def test_a_continued_dagger_run_numbers_its_rounds_on(tmp_path: Path) -> None:
+    sys.path.insert(0, str(SCRIPT.parent))
+    from ship_policy import _dagger_info
+
+    def rnd(r: int, run: str) -> dict:
+        return {"round": r, "model": f"runs/{run}/round-{r}/bc/model.zip", "episodes": 20,
+                "decisions": 100, "learner_success_rate": 0.5,
+                "aggregate_episodes": 100 + 20 * r, "aggregate_decisions": 1000,
+                "rollout_wall_time": 1.0, "clone_wall_time": 2.0}
+
+    first = {"command": "a", "demos": "d", "policy": "p0",
+             "rounds": [rnd(r, "a") for r in (1, 2, 3)]}
+    then = {"command": "b", "demos": "runs/a/round-2/demos",
+            "policy": "runs/a/round-2/bc/model.zip", "rounds": [rnd(r, "b") for r in (1, 2, 3)]}
+    (tmp_path / "a.json").write_text(json.dumps(first))
+    (tmp_path / "b.json").write_text(json.dumps(then))
+    info = _dagger_info([tmp_path / "a.json", tmp_path / "b.json"],
+                        Path("runs/b/round-2/bc/checkpoints/ckpt-0/model.zip"))
+    # the first run's rounds 1-2 (round 3 was not continued), then the continuation's 1-2
+    assert [r["round"] for r in info["rounds"]] == [1, 2, 3, 4]
+    assert info["command"] == "a" and info["continued"] == ["b"]
