@@ -469,6 +469,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--network-set", default="standard",
                     help=f"networks to run on: {', '.join(NETWORK_SETS)} (default standard)")
     ap.add_argument("--markdown-only", action="store_true")
+    ap.add_argument("--rerun", action="store_true",
+                    help="measure the --configs again on networks that already have them (a "
+                         "policy changed); the other configurations are kept")
     ap.add_argument("--clamp-sweep", action="store_true",
                     help="only (re)measure the clamping range sweep into the JSON")
     ap.add_argument("--configs", default=",".join(DEFAULT_CONFIGS),
@@ -520,6 +523,7 @@ def main(argv: list[str] | None = None) -> int:
                f"--networks {args.networks} --first-seed {args.first_seed}"
                + ("" if configs == DEFAULT_CONFIGS else f" --configs {','.join(configs)}")
                + (f" --top-policy {args.top_policy}" if args.top_policy else "")
+               + (" --rerun" if args.rerun else "")
                + ("" if args.network_set == "standard"
                   else f" --network-set {args.network_set}")
                + (f" --out {repo_path(args.out)}"
@@ -530,6 +534,9 @@ def main(argv: list[str] | None = None) -> int:
         seed = args.first_seed + i
         key = (args.network_set, seed)
         entry = by_seed.get(key)
+        if entry is not None and args.rerun:
+            for c in configs:
+                entry.pop(c, None)
         if entry is not None and all(c in entry for c in configs):
             continue
         t0 = time.perf_counter()

@@ -64,6 +64,16 @@ WHEEL_SPEED_BOUND = 16.0
 OUT_OF_NETWORK = 0.03
 
 
+def in_another_pipe(network: PipeNetwork, point: np.ndarray, element: int) -> bool:
+    """Whether ``point`` lies within a pipe of ``network`` other than ``element`` (nearer that
+    pipe's centreline than half its widest opening): a tip on the axis of ``element``'s open
+    port, beyond it, but in another pipe (a dead end that ends above the pipe the robot drives)
+    has not left the network."""
+    loc = network.locate(point)
+    return loc.element != element \
+        and loc.distance < 0.5 * network.elements[loc.element].max_diameter
+
+
 @dataclass(frozen=True)
 class StateField:
     """One slice of the ``state`` (or ``goal``) vector: name, size, bounds, unit, meaning."""
@@ -259,7 +269,8 @@ class Task(ABC, Generic[CfgT, GoalT]):
             for p in (self.front(), self.rear()):
                 along = float(np.dot(p - port.pos, port.dir))
                 lateral = np.linalg.norm(p - port.pos - along * port.dir)
-                if along > OUT_OF_NETWORK and lateral < port.diameter:
+                if along > OUT_OF_NETWORK and lateral < port.diameter \
+                        and not in_another_pipe(net, p, ref[0]):
                     return "left network"
         return ""
 
