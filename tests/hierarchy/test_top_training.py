@@ -220,8 +220,8 @@ def test_a_dagger_round_aggregates_the_earlier_demonstrations(demos: Path, tmp_p
         from piratenav.rl.demos import record_demos
 
         record_demos("traverse", 1, tmp_path / "r2", dagger_policy=path, aggregate=out)
-    assert main(["demos", "rotate", "--episodes", "1", "--out", str(tmp_path / "r3"),
+    assert main(["demos", "clamp-drive", "--episodes", "1", "--out", str(tmp_path / "r3"),
                  "--dagger-policy", str(path)]) == 2
     assert capsys.readouterr().err.strip() == (
         "piratenav: error: --dagger-policy: DAgger labels with the rules walker (traverse) "
-        "or the per-step scripted turn (enter-turn), not rotate")
+        "or the per-step scripted turn (enter-turn, back-turn, rotate), not clamp-drive")

@@ -344,7 +344,7 @@ class TraverseEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             turn = top.registry["turn"]
             ok = self._timed(lambda: turn.enter(top.ctx, Situation(  # type: ignore[attr-defined]
                 "turn", self._stops[i + 1], s_from, bend, subgoal_value(option, k))),
-                "enter_turn(scripted)", subgoal_value(option, k))
+                f"enter_turn({_kind(turn)})", subgoal_value(option, k))
             self._entered = i
         elif option == "back_turn":
             if not self._turning():
@@ -352,7 +352,7 @@ class TraverseEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             b = self._bends[self._entered]
             turn = top.registry["turn"]
             ok = self._timed(lambda: turn.back(top.ctx, Situation(  # type: ignore[attr-defined]
-                "turn", self._stops[self._entered + 1], b.s_exit, b)), "back_turn(scripted)")
+                "turn", self._stops[self._entered + 1], b.s_exit, b)), f"back_turn({_kind(turn)})")
         else:
             goal = max(ctl.tip_s - BACK_UP, s_from)
             ok = top.invoke(top.back_up, Situation("back_up", goal)).ok
@@ -474,6 +474,13 @@ def rules_action(env: TraverseEnv) -> np.ndarray:
         goal = subgoal_of(ctl.world.network, bend)
         return np.array([OPTION_NAMES.index("enter_turn"), _slot("enter_turn", goal)])
     return np.array([OPTION_NAMES.index("clamp_drive"), 0])
+
+
+def _kind(option: Any) -> str:
+    """``learned`` or ``scripted``: how a registry's option moves (its half-turns' log label)."""
+    from piratenav.hierarchy.options import LearnedOption
+
+    return "learned" if isinstance(option, LearnedOption) else "scripted"
 
 
 def run_learned_top(network: Any, policy: Any, *, seed: int = 0, target: int | None = None,
