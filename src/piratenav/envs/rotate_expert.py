@@ -3,53 +3,59 @@
 The scripted operator (:meth:`~piratenav.control.rolling.RollingController.roll_to`) runs its
 own 0.01 s control loop through a fixed timeline of ramps. :class:`RotateExpert` returns, at each
 env step, the ``6+2+2`` action (:mod:`piratenav.envs.actions`) of the operator's move the robot is
-in now, and decides which move that is from the pose — the roll errors of the two halves, the
-roll joint's angle, whether the V's are centred or in the standard clamp, whether a V has
-settled into its clamp — so it can label the states a learner visits (DAgger: Ross et al.,
-2011), not only its own. The moves (thesis §4.2's swap):
+in now, and both the move and its setpoints are (as far as possible) functions of the pose a
+policy observes — the joint angles, the roll errors of the two halves and the goal — so it can
+label the states a learner visits (DAgger: Ross et al., 2011), not only its own, and a
+memoryless policy can fit its labels. The moves (thesis §4.2's swap):
 
 * **centre**: both V's, clamped all the way (apexes position servos, ``clamp_overbend`` past the
   fit, wheels braked), from the standard clamp (the middle module on wall A) to the *centred*
   posture (the middle module on the pipe axis, so the roll joint's axis is the pipe's);
 * **front release / front turn / front clamp**: the back V holds by its apex torque (forced
-  clamp) on braked wheels; the front V opens to hover on free wheels; the roll joint turns by
-  ``delta`` (at most :attr:`RotateExpert.STEP`), which rolls the front half; the front V clamps
+  clamp) on braked wheels; the front V opens to hover on free wheels; the roll joint turns the
+  front half until the front's roll error is the back's less ``delta``; the front V clamps
   again in the centred posture;
 * **back release / back turn / back clamp**: the front V holds by its apex torque, ``bend_3``
   :attr:`RotateExpert.FRONT_HOLD_OFFSET` straighter than the centred posture (without it the
   front V slips down a vertical pipe it hangs in); the back V (its apex a servo) hovers on free
-  wheels while the roll joint turns back to 0, so the back half follows the front; the back V
-  clamps;
-* the swaps repeat, each ``delta`` an equal share of the (shorter-way) roll error still to go,
-  until both halves' rolls are within :attr:`RotateExpert.TOLERANCE` of the goal;
+  wheels while the roll joint turns until the back's roll error is the front's (the roll joint
+  back at about 0), so the back half follows the front; the back V clamps;
+* the swaps repeat until both halves' rolls are within :attr:`RotateExpert.TOLERANCE` of the
+  goal; each ``delta`` is ``sign(e_b)·min(|e_b|, STEP)`` of the back's roll error ``e_b`` (which
+  the clamped back keeps constant through the front's moves), a function of the current errors;
 * **uncentre** then **hold**: both V's back to the standard clamp, then the forced clamp (apex
   torque, symmetric V's) that the task needs held for ``hold_seconds``; a roll that drifts out
   of the tolerance while held starts again from **centre**.
 
 Where the operator differs from this expert: it swaps at most 25° (the roll joint in the
 centred posture turns a hovering half as far as asked, so the expert takes up to 90°: a roll of
-π in two swaps instead of eight); its ramps are longer (centring 1.0 s, clamps 0.5 s, waits
-0.1 s); and its wheels roll free through a whole hover. In ``6+2+2`` a free wheel is commanded,
-for a whole env step (0.05 s), the speed it had at the step's start, so a hovering half's wheels
-spun up while the roll joint turned it and drove the robot along the pipe (out of its start
-port, a ``left network`` failure): the expert frees a hovering V's wheels only while it opens
-and closes, and brakes them while the roll joint turns.
+π in two swaps instead of eight); its setpoints follow timed ramps, where the expert's are
+state-based steps: a bounded step ahead of the *current* pose towards the move's goal
+(``target = q + clip(goal − q, ±rate·LEAD)`` for the roll joint, the same on the 0–1 fraction of a
+V's opening or of the centring, so the other joints move with it), and the last step commands
+the goal itself (a clamping apex ``clamp_overbend`` past the fit, full force); and its wheels
+roll free through a whole hover. In ``6+2+2`` a free wheel is commanded, for a whole env step
+(0.05 s), the speed it had at the step's start, so a hovering half's wheels spun up while the
+roll joint turned it and drove the robot along the pipe (out of its start port, a ``left
+network`` failure): the expert frees a hovering V's wheels only while it opens and closes, and
+brakes them while the roll joint turns.
 
-Decisions come from the pose: at :meth:`RotateExpert.reset` a robot rolled to the goal holds (or
-uncentres first), one off the goal in the standard clamp centres, a centred one with its roll
-joint turned (the halves at different rolls) lets the back follow, otherwise the front turns;
-at the end of each swap the roll errors decide whether to swap again. Within a move the expert
-keeps the move and the time it started (the ramps' clock, as the operator's timeline does) and
-moves on once its clock has run and the pose has got there (the V's centred, the roll joint at
-its target, the clamping V's joints settled), or :attr:`RotateExpert.PATIENCE` later. The shape
-joints of a centred robot get the operator's integral correction (their soft servos yield under
-a one-half hold), the expert's other memory.
+The move comes from the pose at every step: a robot rolled to the goal holds (or uncentres
+first: the tolerance is :attr:`RotateExpert.TOLERANCE` in the centred posture and
+:attr:`RotateExpert.HOLD_TOLERANCE` towards the standard clamp, so neither undoes the other);
+a robot off the goal and not centred centres; in the centred posture a V that is open goes on
+with its half's move (open to hover, turn, then clamp once its half's turn is done), and with
+both V's clamped the back follows if the halves are at different rolls (the back's turn still
+to go, front error − back error, over :attr:`RotateExpert.TURN_TOLERANCE`), otherwise the front
+turns. The expert's only memory is the move it was in, which widens the tolerance that ends a
+half's turn while its V clamps (:attr:`RotateExpert.RECLAMP`, against flicking between opening
+and closing), and the time it began, for a safety net: a turn that has not got there after
+:attr:`RotateExpert.PATIENCE` clamps where it is.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Callable
 
 import numpy as np
 
@@ -76,6 +82,8 @@ _MODES: dict[str, tuple[bool, bool, bool, bool]] = {
     "hold": (True, True, False, False),
 }
 
+_ROLL = N.ROLL_INDEX
+
 
 class RotateExpert:
     """Labels of the scripted roll for the current state of a Rotate-v0 env with
@@ -83,32 +91,45 @@ class RotateExpert:
     :meth:`action` reads the world and changes nothing in it."""
 
     PHASES = tuple(_MODES)
-    #: Largest roll-joint turn of one swap (rad); the operator's is 25°, but the centred
-    #: posture puts the roll joint on the pipe axis, so a hovering half turns as far as asked.
+    #: Largest turn of one swap (rad); the operator's is 25°, but the centred posture puts the
+    #: roll joint on the pipe axis, so a hovering half turns as far as asked.
     STEP = math.radians(90.0)
-    #: Roll-joint rate of a turn (rad/s).
+    #: Rates of the state-based steps: the roll joint's (rad/s), a V's opening or closing and
+    #: the centring (fractions of the move per s: the operator's ramps take 0.3 s and 0.6 s).
     ROLL_RATE = 1.5
-    #: Both halves' rolls within this of the goal (rad): stop swapping (the task's is 5°).
+    RELEASE_RATE = 1.0 / 0.3
+    POSTURE_RATE = 1.0 / 0.6
+    #: How far ahead of the current pose a step aims (s of its rate): the servos lag.
+    LEAD = 0.1
+    POSTURE_LEAD = 0.36
+    #: Both halves' rolls within this of the goal (rad) in the centred posture: stop swapping
+    #: (the task's is 5°) ...
     TOLERANCE = math.radians(4.0)
-    #: The roll joint within this of its target ends a turn (rad).
-    TURN_TOLERANCE = math.radians(4.0)
-    #: Durations (s): centring / uncentring (the operator's 1.0), opening a V to hover (0.3),
-    #: clamping it again (0.5).
-    POSTURE_TIME = 0.6
-    RELEASE_TIME = 0.3
-    CLAMP_TIME = 0.3
-    #: A wait after each turn and clamp (s; the operator's 0.1).
-    SETTLE = 0.05
-    #: Centring has ended when both V's are this far (0–1) from the standard clamp to the
-    #: centred posture (or, 0.3 s after the ramp, their joints have settled).
-    CENTRED = 0.85
+    #: ... and towards the standard clamp: held (uncentre, hold) or centred again.
+    HOLD_TOLERANCE = math.radians(4.8)
+    #: A half's turn still to go within this (rad) ends its turn ...
+    TURN_TOLERANCE = math.radians(2.0)
+    #: ... and while its V clamps, within this (rad).
+    RECLAMP = math.radians(9.0)
+    #: Centredness (0 standard clamp, 1 centred) from which the swaps begin.
+    CENTRED = 0.55
+    #: From this centredness on, the swaps' moves go on and their tolerance applies.
+    MIDWAY = 0.4
+    #: Below this centredness an uncentring robot holds.
+    UNCENTRED = 0.1
+    #: A V's opening (0 clamped at the fit, 1 hovering) over this: open (its half's move goes
+    #: on); at least HOVER: hovering (its half turns).
+    OPEN = 0.3
+    HOVER = 0.85
     #: While the front V holds alone (the back's moves), bend_3 this much (rad) straighter than
     #: the centred posture: without it the front V slips down a vertical pipe it hangs in.
     FRONT_HOLD_OFFSET = 0.25
-    #: A V has clamped when its joints move slower than this (rad/s).
-    SETTLED = 0.1
-    #: A move that should have ended by its clock waits at most this long (s) for the pose.
-    PATIENCE = 0.5
+    #: Stiffer holds: the held half's bend_2 / bend_3 / bend_5 aim this share of their error
+    #: past their setpoint (their soft servos yield under a one-half hold; the operator
+    #: integrates, a memory a policy cannot see).
+    HOLD_GAIN = 1.0
+    #: A turn that has not got there after this long (s) clamps where it is (safety net).
+    PATIENCE = 3.0
 
     def __init__(self, env: object, config: ScriptedConfig | None = None) -> None:
         from piratenav.envs.rotate import RotateEnv
@@ -138,6 +159,14 @@ class RotateExpert:
         front, back = self.rolls()
         return wrap_angle(goal - front), wrap_angle(goal - back)
 
+    def turns(self) -> tuple[float, float]:
+        """(front, back): the roll-joint turn (rad) still to go of the front's turn (to a front
+        error of the back's less ``delta``) and of the back's (to the front's error)."""
+        f, b = self.errors()
+        delta = math.copysign(min(abs(b), self.STEP), b)
+        back = wrap_angle(f - b)
+        return wrap_angle(back + delta), back
+
     def _e(self) -> float:
         world = self.env.world
         middle = world.data.xpos[world.bodies[N.SECTIONS[3]]]
@@ -147,107 +176,81 @@ class RotateExpert:
     def _q(self) -> np.ndarray:
         return self.env.world.joint_angles()
 
-    def _settled(self, joints: tuple[int, ...]) -> bool:
-        """The ``joints`` (indices into JOINTS) have stopped moving."""
-        world = self.env.world
-        v = world.data.qvel[world.joint_dof][list(joints)]
-        return bool(np.max(np.abs(v)) < self.SETTLED)
-
-    def _rolled(self) -> bool:
+    def _rolled(self, tolerance: float) -> bool:
         f, b = self.errors()
-        return max(abs(f), abs(b)) <= self.TOLERANCE
+        return max(abs(f), abs(b)) <= tolerance
 
-    # ---- phases ------------------------------------------------------------------------------
-    def reset(self) -> None:
-        """Start from the pose of the env's new episode."""
-        self._bias = np.zeros(6)
-        self._roll_target = 0.0
-        self._enter(self._decide())
-
-    def _enter(self, phase: str) -> None:
-        self._phase = phase
-        self._since = float(self.env.world.data.time)
-        self._begin = self._q()
-        if phase == "front release":
-            f, b = self.errors()
-            err = wrap_angle(b + 0.5 * wrap_angle(f - b))
-            steps = max(1, math.ceil(abs(err) / self.STEP - 1e-6))
-            self._roll_target = float(self._q()[N.ROLL_INDEX]) + err / steps
-
-    def _decide(self) -> str:
-        """The move a robot in this pose starts (module doc)."""
-        q = self._q()
-        centred = self._centredness() > 0.5
-        if self._rolled():
-            return "uncentre" if centred else "hold"
-        if not centred:
-            return "centre"
-        if abs(q[N.ROLL_INDEX]) > self.TURN_TOLERANCE:
-            return "back release"
-        return "front release"
+    def _angles(self) -> tuple[float, float, float]:
+        """(std, cen, tilt): the inner joints' angle in the standard clamp and in the centred
+        posture, and the apex of a hovering V (rad)."""
+        ll, e = self.env.world.robot.link_length, self._e()
+        std = -math.asin(min(1.0, 2.0 * e / ll))
+        cen = -math.asin(min(1.0, e / ll))
+        return std, cen, -cen
 
     def _centredness(self) -> float:
         """0 in the standard clamp, 1 in the centred posture (from bend_2 and bend_3)."""
-        robot, e = self.env.world.robot, self._e()
-        ll = robot.link_length
-        std = -math.asin(min(1.0, 2.0 * e / ll))
-        cen = -math.asin(min(1.0, e / ll))
+        std, cen, _ = self._angles()
         q = self._q()
         f = [(q[k] - std) / (cen - std) for k in (1, 3)]
         return float(np.clip(min(f), 0.0, 1.0))
 
+    def _opening(self, half: str) -> float:
+        """0 with the ``half``'s V clamped at the centred fit, 1 hovering (from its apex)."""
+        std, cen, tilt = self._angles()
+        fit = tilt - std  # inner + outer of the centred posture
+        q = self._q()[0 if half == "back" else 4]
+        return float(np.clip((fit - q) / (fit - tilt), 0.0, 1.0))
+
+    # ---- phases ------------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Start from the pose of the env's new episode."""
+        self._phase = None
+        self._phase = self._decide()
+        self._since = float(self.env.world.data.time)
+        self._forced = False
+
+    def _decide(self) -> str:
+        """The move a robot in this pose is in (module doc); the current move only widens the
+        tolerance of a clamping half's turn."""
+        c = self._centredness()
+        front_turn, back_turn = self.turns()
+        p = self._phase
+        if c >= self.MIDWAY:
+            for half, turn in (("back", back_turn), ("front", front_turn)):
+                o = self._opening(half)
+                if o <= self.OPEN:
+                    continue
+                clamping = p == f"{half} clamp"
+                tol = math.inf if clamping and self._forced \
+                    else self.RECLAMP if clamping else self.TURN_TOLERANCE
+                if abs(turn) <= tol:
+                    return f"{half} clamp"
+                return f"{half} turn" if o >= self.HOVER or p == f"{half} turn" \
+                    else f"{half} release"
+        if self._rolled(self.TOLERANCE if c >= self.MIDWAY else self.HOLD_TOLERANCE):
+            return "uncentre" if c > self.UNCENTRED else "hold"
+        if c < self.CENTRED:
+            return "centre"
+        return "back release" if abs(back_turn) > abs(front_turn) else "front release"
+
     def phase(self) -> str:
-        """The move the robot is in now (module doc); moves on when the pose has got there."""
+        """The move the robot is in now (module doc), from the pose."""
         if self._phase is None:
             raise RuntimeError("RotateExpert.reset() after env.reset() first")
         now = float(self.env.world.data.time)
-        t = now - self._since
         p = self._phase
-        q = self._q()
-        nxt: str | None = None
-        if p == "hold":
-            if not self._rolled() and t > 1.0:
-                nxt = "centre"
-        elif p == "centre":
-            done = t >= 0.2 + self.POSTURE_TIME and \
-                (self._centredness() >= self.CENTRED
-                 or (t >= 0.5 + self.POSTURE_TIME and self._settled((0, 1, 3, 4, 5))))
-            if done or t >= 0.2 + self.POSTURE_TIME + self.PATIENCE:
-                nxt = "front release" if abs(q[N.ROLL_INDEX]) <= self.TURN_TOLERANCE \
-                    else "back release"
-        elif p == "front release" and t >= self.RELEASE_TIME:
-            nxt = "front turn"
-        elif p == "front turn":
-            if t >= self._turn_time() + self.SETTLE and \
-                    abs(q[N.ROLL_INDEX] - self._roll_target) <= self.TURN_TOLERANCE:
-                nxt = "front clamp"
-            elif t >= self._turn_time() + 1.0:
-                nxt = "front clamp"
-        elif p == "front clamp" and t >= self.CLAMP_TIME + self.SETTLE and \
-                (self._settled((3, 4, 5)) or t >= self.CLAMP_TIME + self.SETTLE + self.PATIENCE):
-            nxt = "back release"
-        elif p == "back release" and t >= self.RELEASE_TIME:
-            nxt = "back turn"
-        elif p == "back turn":
-            if t >= self._turn_time() + self.SETTLE and \
-                    abs(q[N.ROLL_INDEX]) <= self.TURN_TOLERANCE:
-                nxt = "back clamp"
-            elif t >= self._turn_time() + 1.0:
-                nxt = "back clamp"
-        elif p == "back clamp" and t >= self.CLAMP_TIME and \
-                (self._settled((0, 1)) or t >= self.CLAMP_TIME + self.PATIENCE):
-            nxt = "uncentre" if self._rolled() else "front release"
-        elif p == "uncentre" and t >= self.POSTURE_TIME:
-            nxt = "hold"
-        if nxt is not None and nxt != p:
-            self._enter(nxt)
+        if p.endswith("turn") and now - self._since > self.PATIENCE:
+            self._forced = True
+            nxt = p.replace("turn", "clamp")
+        else:
+            nxt = self._decide()
+        if nxt != p:
+            if not (self._forced and nxt == p.replace("turn", "clamp")):
+                self._forced = False
+            self._phase = nxt
+            self._since = now
         return self._phase
-
-    def _turn_time(self) -> float:
-        front = self._phase is not None and self._phase.startswith("front")
-        turn = abs((self._roll_target if front else 0.0)
-                   - float(self._begin[N.ROLL_INDEX]))
-        return max(0.3, turn / self.ROLL_RATE)
 
     # ---- the action --------------------------------------------------------------------------
     def action(self) -> np.ndarray:
@@ -257,80 +260,75 @@ class RotateExpert:
         e = self._e()
         ob = robot.clamp_overbend
         q = self._q()
-        t = float(self.env.world.data.time) - self._since
-        begin = self._begin
-        std = posture(robot, e, -e, "both", ob)
+        std_inner, cen_inner, tilt = self._angles()
         z = posture(robot, e, 0.0, "both", ob)
-        tilt = math.asin(min(1.0, e / robot.link_length))
         targets = q.copy()
+        front_turn, back_turn = self.turns()
 
-        def ramp(goal: dict[int, float], duration: float, start: float = 0.0) -> None:
-            f = float(np.clip((t - start) / duration, 0.0, 1.0))
-            for k, v in goal.items():
-                targets[k] = begin[k] + (v - begin[k]) * f
-
-        integrate = phase not in ("hold", "centre")
-        if phase == "centre":
-            f = float(np.clip((t - 0.2) / self.POSTURE_TIME, 0.0, 1.0))
-            ramp(std, 0.2)
-            if t > 0.2:
-                for k, v in posture(robot, e, -e * (1.0 - f), "both", ob).items():
-                    targets[k] = v
-            targets[N.ROLL_INDEX] = begin[N.ROLL_INDEX]
-        elif phase == "uncentre":
-            f = float(np.clip(t / self.POSTURE_TIME, 0.0, 1.0))
-            for k, v in posture(robot, e, -e * f, "both", ob).items():
+        def centring(c: float) -> None:
+            """Both V's clamped in the posture of centredness ``c``, the roll joint kept."""
+            inner = -(std_inner + c * (cen_inner - std_inner))
+            h = e - robot.link_length * math.sin(inner)
+            for k, v in posture(robot, e, h, "both", ob).items():
                 targets[k] = v
-            targets[N.ROLL_INDEX] = begin[N.ROLL_INDEX]
+
+        if phase in ("centre", "uncentre"):
+            c = self._centredness()
+            step = self.POSTURE_RATE * self.POSTURE_LEAD
+            centring(min(1.0, c + step) if phase == "centre" else max(0.0, c - step))
         elif phase == "hold":
-            for k, v in std.items():
+            for k, v in posture(robot, e, -e, "both", ob).items():
                 targets[k] = v
             targets[1] = -0.5 * q[0]
             targets[3] = targets[5] = -0.5 * q[4]
-            targets[N.ROLL_INDEX] = begin[N.ROLL_INDEX]
         elif phase.startswith("front"):
+            held = (1,)
             for k in (0, 1):
                 targets[k] = z[k]
-            self._half_move(phase, targets, ramp, {3: 0.0, 4: tilt, 5: -tilt},
-                            {k: z[k] for k in (3, 4, 5)}, float(begin[N.ROLL_INDEX]),
-                            self._roll_target)
+            self._half_move(phase, targets, q, "front", {3: 0.0, 4: tilt, 5: -tilt},
+                            {k: z[k] for k in (3, 4, 5)}, front_turn)
         else:  # back moves
+            held = (3, 5)
             for k in (3, 4, 5):
                 targets[k] = z[k]
             targets[3] += self.FRONT_HOLD_OFFSET
-            self._half_move(phase, targets, ramp, {0: tilt, 1: 0.0},
-                            {k: z[k] for k in (0, 1)}, float(begin[N.ROLL_INDEX]), 0.0)
-        if integrate:
-            mask = np.array([False, True, False, True, False, True])
-            dt = self.env.config.control_dt
-            lim = self.cfg.integral_limit
-            err = np.where(mask, targets - q, 0.0)
-            self._bias = np.clip(self._bias + self.cfg.integral_gain * dt * err, -lim, lim)
-            targets = targets + np.where(mask, self._bias, 0.0)
-        else:
-            self._bias[:] = 0.0
+            self._half_move(phase, targets, q, "back", {0: tilt, 1: 0.0},
+                            {k: z[k] for k in (0, 1)}, back_turn)
+        if phase == "centre":
+            held = (1, 3)
+        if phase not in ("uncentre", "hold"):
+            for k in held:
+                targets[k] += self.HOLD_GAIN * (targets[k] - q[k])
         back_f, front_f, back_free, front_free = _MODES[phase]
         speed = self.cfg.clamp_speed / robot.clamp_max_speed
         switches = [speed if back_f else -1.0, speed if front_f else -1.0,
                     1.0 if back_free else -1.0, 1.0 if front_free else -1.0]
         return self._normalised(targets, switches)
 
-    def _half_move(self, phase: str, targets: np.ndarray,
-                   ramp: Callable[[dict[int, float], float], None], hover: dict[int, float],
-                   clamp: dict[int, float], roll_from: float, roll_to: float) -> None:
-        """One half's release (ramp to ``hover``), turn (hover held, the roll joint ramps from
-        ``roll_from`` to ``roll_to``) or clamp (ramp to ``clamp``, the centred posture, the
-        roll joint at ``roll_to``)."""
-        if phase.endswith("release"):
-            ramp(hover, self.RELEASE_TIME)
-            targets[N.ROLL_INDEX] = roll_from
-        elif phase.endswith("turn"):
-            for k, v in hover.items():
-                targets[k] = v
-            ramp({N.ROLL_INDEX: roll_to}, self._turn_time())
+    def _half_move(self, phase: str, targets: np.ndarray, q: np.ndarray, half: str,
+                   hover: dict[int, float], clamp: dict[int, float], turn: float) -> None:
+        """One half's release (a step of its V's opening towards ``hover``), turn (hover held,
+        the roll joint a step towards the end of the half's ``turn``) or clamp (a step of the
+        opening towards ``clamp``, the centred posture; the last step commands it, the apex
+        past the fit); the roll joint aims at the end of the turn but for the turn's step."""
+        o = self._opening(half)
+        step = self.RELEASE_RATE * self.LEAD
+        apex = 0 if half == "back" else 4
+        fit = dict(clamp)
+        fit[apex] -= self.env.world.robot.clamp_overbend
+        if phase.endswith("turn"):
+            goal = 1.0
+        elif phase.endswith("release"):
+            goal = min(1.0, o + step)
         else:
-            ramp(clamp, self.CLAMP_TIME)
-            targets[N.ROLL_INDEX] = roll_to
+            goal = max(0.0, o - step)
+        for k, v in hover.items():
+            targets[k] = clamp[k] if goal == 0.0 else fit[k] + (v - fit[k]) * goal
+        lim = self.ROLL_RATE * self.LEAD
+        if phase.endswith("turn"):
+            targets[_ROLL] = q[_ROLL] + float(np.clip(turn, -lim, lim))
+        elif phase.endswith("clamp"):
+            targets[_ROLL] = q[_ROLL] + turn
 
     def _normalised(self, targets: np.ndarray, switches: list[float]) -> np.ndarray:
         ranges = joint_ranges(self.env.world.robot)
