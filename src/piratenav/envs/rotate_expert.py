@@ -128,6 +128,10 @@ class RotateExpert:
     #: past their setpoint (their soft servos yield under a one-half hold; the operator
     #: integrates, a memory a policy cannot see).
     HOLD_GAIN = 1.0
+    #: A clamping V has closed when its joints move slower than this (rad/s) ...
+    SETTLED = 0.1
+    #: ... or after this long clamping (s).
+    CLAMP_PATIENCE = 1.0
     #: A turn that has not got there after this long (s) clamps where it is (safety net).
     PATIENCE = 3.0
 
@@ -176,6 +180,14 @@ class RotateExpert:
     def _q(self) -> np.ndarray:
         return self.env.world.joint_angles()
 
+    def _clamped(self, half: str) -> bool:
+        """The ``half``'s V has closed and stopped moving (or has tried for CLAMP_PATIENCE)."""
+        world = self.env.world
+        joints = [0, 1] if half == "back" else [3, 4, 5]
+        v = world.data.qvel[world.joint_dof][joints]
+        waited = float(world.data.time) - self._since > self.CLAMP_PATIENCE
+        return bool(np.max(np.abs(v)) < self.SETTLED) or waited
+
     def _rolled(self, tolerance: float) -> bool:
         f, b = self.errors()
         return max(abs(f), abs(b)) <= tolerance
@@ -219,9 +231,9 @@ class RotateExpert:
         if c >= self.MIDWAY:
             for half, turn in (("back", back_turn), ("front", front_turn)):
                 o = self._opening(half)
-                if o <= self.OPEN:
-                    continue
                 clamping = p == f"{half} clamp"
+                if o <= self.OPEN and not (clamping and not self._clamped(half)):
+                    continue
                 tol = math.inf if clamping and self._forced \
                     else self.RECLAMP if clamping else self.TURN_TOLERANCE
                 if abs(turn) <= tol:
