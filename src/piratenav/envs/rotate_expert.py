@@ -47,10 +47,15 @@ a robot off the goal and not centred centres; in the centred posture a V that is
 with its half's move (open to hover, turn, then clamp once its half's turn is done), and with
 both V's clamped the back follows if the halves are at different rolls (the back's turn still
 to go, front error − back error, over :attr:`RotateExpert.TURN_TOLERANCE`), otherwise the front
-turns. The expert's only memory is the move it was in, which widens the tolerance that ends a
-half's turn while its V clamps (:attr:`RotateExpert.RECLAMP`, against flicking between opening
-and closing), and the time it began, for a safety net: a turn that has not got there after
-:attr:`RotateExpert.PATIENCE` clamps where it is.
+turns. What a policy does not see: the move the robot was in, which widens the tolerance that
+ends a half's turn while its V clamps (:attr:`RotateExpert.RECLAMP`, against flicking between
+opening and closing) and keeps a clamping V's move on until its joints have settled
+(:attr:`RotateExpert.SETTLED`, joint velocities; without it the other half let go of a V that
+was still closing, and the robot slid down vertical pipes) or :attr:`RotateExpert.CLAMP_PATIENCE`
+has passed; and the time the move began, for a safety net: a turn that has not got there after
+:attr:`RotateExpert.PATIENCE` clamps where it is. The shape joints of the held half (and of both
+V's while centring) aim :attr:`RotateExpert.HOLD_GAIN` times their error past their setpoint, a
+proportional stand-in for the operator's integral correction.
 """
 
 from __future__ import annotations
