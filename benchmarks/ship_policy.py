@@ -390,14 +390,17 @@ def card_md(card: dict[str, Any]) -> str:
              f"{noise['std']:g} on {_pct(noise['fraction'])} of the steps, labelled with the "
              "operator's own action" if noise.get("std") else "")
     expert = EXPERTS.get(agent, "expert.EnterTurnExpert")
+    by_expert = d.get("labeller") == "expert"
+    role = "expert" if by_expert else "operator"
     who, how = (("The per-step expert's", f"`piratenav demos --expert`, `piratenav.envs."
-                                        f"{expert}`") if d.get("labeller") == "expert"
+                                        f"{expert}`") if by_expert
                 else ("The scripted operator's", "`piratenav demos`"))
     lines.append(
         f"1. {who} successful episodes, recorded in the task's own observation "
         f"and action space ({how}{noisy}): "
         f"{d.get('operator_episodes', d.get('episodes'))} of "
-        f"{d.get('attempts')} tried (success {_pct(d.get('operator_success_rate'))}; "
+        f"{d.get('attempts')} tried ({role} success "
+        f"{_pct(d.get('operator_success_rate'))}; "
         f"{_pct(d.get('operator_replay_success_rate', d.get('replay_success_rate')))} of them "
         "also succeed replayed through `env.step`).")
     dg = card.get("dagger")
