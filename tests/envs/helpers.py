@@ -33,3 +33,24 @@ def rollout(env: Any, seed: int, steps: int) -> list[tuple[dict[str, np.ndarray]
         if terminated or truncated:
             obs, info = env.reset()
     return out
+
+
+def drive_expert(env, expert, seed: int) -> tuple[dict, list[str]]:
+    """Reset ``env`` (unwrapped) with ``seed`` and step it with a per-step expert's actions
+    until the episode ends, checking every action fits the action space; (last info, the
+    expert's phases in the order they began)."""
+    env.reset(seed=seed)
+    expert.reset()
+    phases: list[str] = []
+    info: dict = {}
+    for _ in range(env.config.max_steps):
+        phase = expert.phase()
+        if not phases or phases[-1] != phase:
+            phases.append(phase)
+        action = expert.action()
+        assert action.shape == env.action_space.shape and action.dtype == np.float32
+        assert np.all(np.abs(action) <= 1.0)
+        _, _, terminated, truncated, info = env.step(action)
+        if terminated or truncated:
+            break
+    return info, phases

@@ -11,40 +11,26 @@ import pytest
 
 from piratenav.envs.expert import BackTurnExpert, EnterTurnExpert, expert_for
 from piratenav.errors import InputError
-from tests.envs.helpers import BACK, TURN
+from tests.envs.helpers import BACK, TURN, drive_expert
 
 ENV = {"randomize": False, "action_space": "12-signed", "forced_clamp": False,
        "start_roll": "aligned", "map_state": True, "observe_previous_action": False}
 
 
-def run_expert(env, seed: int) -> tuple[dict, list[str], int]:
-    expert = EnterTurnExpert(env)
-    env.reset(seed=seed)
-    expert.reset()
-    phases: list[str] = []
-    info: dict = {}
-    for step in range(env.config.max_steps):
-        phase = expert.phase()
-        if not phases or phases[-1] != phase:
-            phases.append(phase)
-        action = expert.action()
-        assert action.shape == env.action_space.shape and np.all(np.abs(action) <= 1.0)
-        _, _, terminated, truncated, info = env.step(action)
-        if terminated or truncated:
-            return info, phases, step
-    return info, phases, env.config.max_steps
+def run_expert(env, seed: int) -> tuple[dict, list[str]]:
+    return drive_expert(env, EnterTurnExpert(env), seed)
 
 
 def test_the_expert_takes_a_transversal_tee_through_env_step() -> None:
     env = gym.make(TURN, p_tee=1.0, tee_orientation="transversal", **ENV).unwrapped
-    info, phases, _ = run_expert(env, seed=3)
+    info, phases = run_expert(env, seed=3)
     assert info["success"] and not info["wrong_target"]
     assert phases == ["approach", "follow", "clamp front", "pull"]
 
 
 def test_the_expert_drives_through_a_smooth_corner_clamped() -> None:
     env = gym.make(TURN, static="corner", **ENV).unwrapped
-    info, phases, _ = run_expert(env, seed=0)
+    info, phases = run_expert(env, seed=0)
     assert info["success"] and phases == ["drive"]
 
 
@@ -88,20 +74,7 @@ BACK_ENV = {"randomize": False, "action_space": "12-signed", "forced_clamp": Fal
 def run_back_expert(env, seed: int) -> tuple[dict, list[str]]:
     expert = expert_for(env)
     assert isinstance(expert, BackTurnExpert)
-    env.reset(seed=seed)
-    expert.reset()
-    phases: list[str] = []
-    info: dict = {}
-    for _ in range(env.config.max_steps):
-        phase = expert.phase()
-        if not phases or phases[-1] != phase:
-            phases.append(phase)
-        action = expert.action()
-        assert action.shape == env.action_space.shape and np.all(np.abs(action) <= 1.0)
-        _, _, terminated, truncated, info = env.step(action)
-        if terminated or truncated:
-            break
-    return info, phases
+    return drive_expert(env, expert, seed)
 
 
 def first_seed(env, rising: bool) -> int:

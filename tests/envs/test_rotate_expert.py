@@ -9,29 +9,14 @@ import pytest
 
 from piratenav.envs.rotate_expert import RotateExpert
 from piratenav.errors import InputError
-from tests.envs.helpers import ROTATE, TURN
+from tests.envs.helpers import ROTATE, TURN, drive_expert
 
 ENV = {"randomize": False, "success_rule": "held", "success_halves": "both",
        "action_space": "6+2+2"}
 
 
 def run_expert(env, seed: int) -> tuple[dict, list[str]]:
-    expert = RotateExpert(env)
-    env.reset(seed=seed)
-    expert.reset()
-    phases: list[str] = []
-    info: dict = {}
-    for _ in range(env.config.max_steps):
-        phase = expert.phase()
-        if not phases or phases[-1] != phase:
-            phases.append(phase)
-        action = expert.action()
-        assert action.shape == env.action_space.shape and action.dtype == np.float32
-        assert np.all(np.abs(action) <= 1.0)
-        _, _, terminated, truncated, info = env.step(action)
-        if terminated or truncated:
-            break
-    return info, phases
+    return drive_expert(env, RotateExpert(env), seed)
 
 
 @pytest.fixture(scope="module")
