@@ -301,7 +301,8 @@ def record_turn_episode(env: Any, seed: int, model: Any, beta: float = 0.0) -> R
     """DAgger for EnterTurn-v0, BackTurn-v0 and Rotate-v0: reset ``env`` (unwrapped) with
     ``seed`` and step it with the learner ``model``'s mean action, every visited observation
     labelled with the action of the task's per-step expert
-    (:func:`~piratenav.envs.expert.expert_for`) in that state; with probability ``beta`` a step executes the label instead (``executed``: what ran).
+    (:func:`~piratenav.envs.expert.expert_for`) in that state; with probability ``beta`` a
+    step executes the label instead (``executed``: what ran).
     Without ``model`` the expert acts alone (its own demonstration)."""
     from piratenav.envs.expert import expert_for
 
