@@ -103,3 +103,42 @@ def test_replayed_operator_rolls() -> None:
     assert np.any(actions[:, 8:] >= 0.0)  # some wheels roll freely
     assert replay(env, seed, actions)
     env.close()
+
+
+def test_relative_setpoints_add_to_the_joint_angles(rotate_env) -> None:
+    """``6+2+2-relative``: a setpoint is the joint's angle plus ``a · RELATIVE_RANGE``, so the
+    zero action holds the current pose; switches and wheels read as in ``6+2+2``."""
+    from piratenav.envs.actions import RELATIVE_RANGE
+
+    world = rotate_env.world
+    relative, absolute = rotate_action_map("6+2+2-relative"), rotate_action_map("6+2+2")
+    assert relative.layout == absolute.layout and relative.switches == absolute.switches
+    hold = relative.start_hold(world)
+    q = world.joint_angles()
+    action = np.r_[np.zeros(6), -1.0, -1.0, -1.0, -1.0]
+    action[N.ROLL_INDEX] = 0.5
+    ctrl = relative.ctrl(action, world, hold)
+    expected = q.copy()
+    expected[N.ROLL_INDEX] += 0.5 * RELATIVE_RANGE
+    np.testing.assert_allclose(ctrl[:6], expected)
+    np.testing.assert_allclose(absolute.ctrl(action, world, hold)[:6] != expected, True)
+
+
+def test_rotate_observes_joint_velocities_and_roll_errors() -> None:
+    from piratenav.envs.rotate import JOINT_SPEED_BOUND
+
+    env = gym.make("piratenav/Rotate-v0", action_space="6+2+2", observe_joint_velocities=True,
+                   observe_roll_errors=True).unwrapped
+    obs, _ = env.reset(seed=3)
+    assert obs["state"].shape == (49,)  # 41, the joints' 6 velocities, the halves' 2 roll errors
+    names = [f.name for f in env.task.state_fields()]
+    assert names[-2:] == ["joint_velocities", "roll_errors"]
+    for _ in range(5):
+        obs, *_ = env.step(env.action_space.sample())
+    state, goal = obs["state"], float(obs["goal"][0])
+    roll, roll_back = state[37], state[38]
+    wrap = lambda a: (a + np.pi) % (2 * np.pi) - np.pi  # noqa: E731
+    np.testing.assert_allclose(state[47:], [wrap(roll - goal), wrap(roll_back - goal)], atol=1e-5)
+    qvel = np.clip(env.world.data.qvel[env.world.joint_dof], -JOINT_SPEED_BOUND, JOINT_SPEED_BOUND)
+    np.testing.assert_allclose(state[41:47], qvel, atol=1e-5)
+    env.close()

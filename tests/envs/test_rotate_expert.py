@@ -61,3 +61,12 @@ def test_the_expert_needs_rotate_with_the_6_2_2_action_space() -> None:
 def test_action_before_reset_is_an_error(rotate_env) -> None:
     with pytest.raises(RuntimeError, match="reset"):
         RotateExpert(rotate_env).phase()
+
+
+def test_the_expert_rolls_with_relative_setpoints() -> None:
+    """``6+2+2-relative``: the same moves, its setpoints given as changes of the joint angles."""
+    env = gym.make(ROTATE, **{**ENV, "action_space": "6+2+2-relative"}).unwrapped
+    info, phases = run_expert(env, seed=0)
+    assert info["success"], info
+    assert phases[0] == "centre" and phases[-1] == "hold"
+    env.close()

@@ -37,6 +37,9 @@ variant    size  components
 ``5+1``    6     ``bend_1``'s forced-clamp velocity, then the five other setpoints; wheels at 0
 ``6+2+2``  10    six joint setpoints; an apex switch for ``bend_1`` and one for ``bend_4``; a
                  wheels-free action for the back half (wheels 0–2) and one for the front (3–5)
+``6+2+2-relative`` ``6+2+2`` with each setpoint relative to the joint's angle at the step's start:
+           10    ``q + a · RELATIVE_RANGE`` (incremental position control); the action that holds
+                 a pose is near 0 wherever the pose is, so a policy need not reproduce ``q``
 ========== ===== =================================================================================
 
 ``6+2+2`` expresses the scripted operator's roll moves (§4.2's swaps): each half holds by its
@@ -61,6 +64,10 @@ from piratenav.robot import names as N
 from piratenav.robot.model import RobotConfig
 from piratenav.sim.world import World
 
+#: Largest setpoint change (rad) of one step of the ``-relative`` rotate variant.
+RELATIVE_RANGE = 0.5
+
+
 def joint_ranges(robot: RobotConfig) -> np.ndarray:
     """Setpoint scale (rad) of each of the six joints: ±bend_range, roll ±π."""
     return np.array([robot.roll_range if j == N.ROLL else robot.bend_range for j in N.JOINTS])
@@ -79,6 +86,9 @@ class ActionMap:
     switched_apexes: tuple[str, ...] = ()
     #: The ``brake`` rule's hold gain (1/s): speed command −brake_gain · (angle − held).
     brake_gain: float = 0.0
+    #: Setpoints relative to the current joint angles, ``q + a · relative_range`` (rad); 0:
+    #: absolute, ``a · range``.
+    relative_range: float = 0.0
 
     @property
     def size(self) -> int:
@@ -134,9 +144,10 @@ class ActionMap:
             ctrl[N.APEX_VELOCITY_CTRL[self.clamp_joint]] = 0.5 * (a[0] + 1.0) * robot.clamp_max_speed
             k = 1
         ranges = joint_ranges(robot)
+        q = world.joint_angles() if self.relative_range else None
         for j in self.servo_joints:
             i = N.JOINT_INDEX[j]
-            ctrl[i] = a[k] * ranges[i]
+            ctrl[i] = a[k] * ranges[i] if q is None else q[i] + a[k] * self.relative_range
             k += 1
         for j in self.switched_apexes:
             velocity = bool(a[k] >= 0.0)
@@ -199,10 +210,12 @@ def drive_action_map(variant: str, clamp_joint: str = N.BEND_1,
 
 def rotate_action_map(variant: str) -> ActionMap:
     """§4.2: ``6`` joint setpoints, ``5+1``: bend_1 in velocity mode plus five setpoints, or
-    ``6+2+2``: six setpoints, two apex switches, two wheels-free actions (module doc)."""
+    ``6+2+2``: six setpoints, two apex switches, two wheels-free actions, and
+    ``6+2+2-relative``, its setpoints relative to the joint angles (module doc)."""
     if variant == "6":
         return ActionMap(variant, None, N.JOINTS, (), "none")
-    if variant == "6+2+2":
+    if variant in ("6+2+2", "6+2+2-relative"):
         return ActionMap(variant, None, N.JOINTS, (), "brake", N.APEX_JOINTS,
-                         ScriptedConfig().brake_gain)
+                         ScriptedConfig().brake_gain,
+                         RELATIVE_RANGE if variant.endswith("-relative") else 0.0)
     return ActionMap(variant, N.BEND_1, tuple(j for j in N.JOINTS if j != N.BEND_1), (), "none")

@@ -8,8 +8,9 @@ starts clamped 0.4 m into the lead-in (roll joint), rolled 2·tolerance … π a
 (either way).
 
 Observation: ``state`` adds θ (front roll, the §4.2 "relative rotation on the Z axis of the front
-of the robot with respect to the pipe"), the back half's roll and the clamping distances;
-``goal`` is θ_g. Reward (eq. 4.1): ``clamp`` = −‖p0 − p2‖⁴, ``angle`` = −4·|θ − θ_g|.
+of the robot with respect to the pipe"), the back half's roll and the clamping distances, and
+on request the joints' angular velocities (``observe_joint_velocities``) and both halves' wrapped
+roll errors (``observe_roll_errors``); ``goal`` is θ_g. Reward (eq. 4.1): ``clamp`` = −‖p0 − p2‖⁴, ``angle`` = −4·|θ − θ_g|.
 Success (terminates), by ``success_rule``: ``held`` (default) — the roll within ``tolerance_deg``
 with both V's clamped (:func:`~piratenav.envs.common.clamped_halves`), without a break for
 ``hold_seconds`` (0.5 s): the clamped, rolled robot the next option starts from; ``thesis`` —
@@ -17,7 +18,8 @@ with both V's clamped (:func:`~piratenav.envs.common.clamped_halves`), without a
 or both halves' with ``success_halves="both"``. Actions (§4.2): ``6`` joint setpoints, or ``5+1``:
 ``bend_1`` velocity-driven (forced clamping, §6.5) and five setpoints, wheels held at 0; or
 ``6+2+2``, which can express the scripted operator's swaps: six setpoints, a mode switch per apex
-(forced clamp or servo) and a wheels-free action per half (free or braked), see
+(forced clamp or servo) and a wheels-free action per half (free or braked); or
+``6+2+2-relative``, the same with setpoints relative to the joint angles; see
 :mod:`piratenav.envs.actions`.
 """
 
@@ -44,6 +46,9 @@ from piratenav.sim.sensors import SensorReading
 from piratenav.validation import Probability
 
 
+#: Bound of the joint-velocity observation (rad/s); values are clipped.
+JOINT_SPEED_BOUND = 10.0
+
 #: The start: the roll joint at this arclength (m) of element 2 (0.4 m from the start port).
 START_S = 0.1
 
@@ -51,7 +56,7 @@ START_S = 0.1
 class RotateConfig(EnvConfig):
     """Rotate options (defaults: §4.2, §5.3, §6.5)."""
 
-    action_space: Literal["6", "5+1", "6+2+2"] = "5+1"
+    action_space: Literal["6", "5+1", "6+2+2", "6+2+2-relative"] = "5+1"
     max_episode_seconds: float = Field(default=20.0, gt=0.0, le=3600.0)
     #: ``held``: the roll must stay within the tolerance, both V's clamped, this long (s).
     hold_seconds: float = Field(default=0.5, ge=0.0, le=10.0)
@@ -62,6 +67,12 @@ class RotateConfig(EnvConfig):
     p_tee: Probability = 0.5
     p_transversal: Probability = 0.5
     lead_in: int = Field(default=5, ge=5, le=20)
+    #: Add the six joints' angular velocities (encoder rates) to the state: whether a clamping
+    #: V has settled, which the joint angles alone do not show.
+    observe_joint_velocities: bool = False
+    #: Add both halves' roll errors θ − θ_g (wrapped to (−π, π]) to the state, so a policy
+    #: need not compute the wrapped difference of two angles.
+    observe_roll_errors: bool = False
 
     @property
     def tolerance(self) -> float:
@@ -85,7 +96,7 @@ class RotateTask(Task[RotateConfig, RollGoal]):
         return rotate_action_map(self.config.action_space)
 
     def extra_state_fields(self) -> list[StateField]:
-        return [
+        fields = [
             StateField("roll", 1, -math.pi, math.pi, "rad",
                        "θ: roll of the front (camera up) about the pipe axis (§4.2)"),
             StateField("roll_back", 1, -math.pi, math.pi, "rad",
@@ -93,6 +104,13 @@ class RotateTask(Task[RotateConfig, RollGoal]):
             StateField("clamp_distances", 2, 0.0, 0.5, "m",
                        "§4.2 clamping distances ‖p0 − p2‖ (back) and ‖p3 − p5‖ (front)"),
         ]
+        if self.config.observe_joint_velocities:
+            fields.append(StateField("joint_velocities", 6, -JOINT_SPEED_BOUND, JOINT_SPEED_BOUND,
+                                     "rad/s", "angular velocities of the six joints"))
+        if self.config.observe_roll_errors:
+            fields.append(StateField("roll_errors", 2, -math.pi, math.pi, "rad",
+                                     "θ − θ_g of the front and of the back half, wrapped"))
+        return fields
 
     def goal_fields(self) -> list[StateField]:
         return [StateField("goal_roll", 1, -math.pi, math.pi, "rad", "θ_g, the roll setpoint")]
@@ -107,8 +125,17 @@ class RotateTask(Task[RotateConfig, RollGoal]):
         return roll_angle(reading.front.axis, z)
 
     def extra_state(self, reading: SensorReading) -> list[np.ndarray]:
-        return [np.array([reading.front.roll, self.back_roll(reading),
-                          reading.clamp_back, reading.clamp_front])]
+        back = self.back_roll(reading)
+        out = [np.array([reading.front.roll, back, reading.clamp_back, reading.clamp_front])]
+        if self.config.observe_joint_velocities:
+            w = self._world
+            out.append(w.data.qvel[w.joint_dof].copy())
+        if self.config.observe_roll_errors:
+            assert self.goal is not None
+            g = self.goal.roll
+            out.append(np.array([rewards.wrap_angle(reading.front.roll - g),
+                                 rewards.wrap_angle(back - g)]))
+        return out
 
     def goal_observation(self, reading: SensorReading) -> np.ndarray:
         assert self.goal is not None

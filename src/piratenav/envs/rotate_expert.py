@@ -66,7 +66,7 @@ import numpy as np
 
 from piratenav.control.config import ScriptedConfig
 from piratenav.control.moves import posture
-from piratenav.envs.actions import joint_ranges
+from piratenav.envs.actions import RELATIVE_RANGE, joint_ranges
 from piratenav.envs.common import pipe_diameter_at
 from piratenav.errors import InputError
 from piratenav.pipes.route import roll_angle, wrap_angle
@@ -92,7 +92,7 @@ _ROLL = N.ROLL_INDEX
 
 class RotateExpert:
     """Labels of the scripted roll for the current state of a Rotate-v0 env with
-    ``action_space="6+2+2"`` (module doc). Call :meth:`reset` after every ``env.reset``;
+    ``action_space`` ``"6+2+2"`` or ``"6+2+2-relative"`` (module doc). Call :meth:`reset` after every ``env.reset``;
     :meth:`action` reads the world and changes nothing in it."""
 
     PHASES = tuple(_MODES)
@@ -146,9 +146,9 @@ class RotateExpert:
         unwrapped = getattr(env, "unwrapped", env)
         if not isinstance(unwrapped, RotateEnv):
             raise InputError("env", f"the rotate expert labels Rotate-v0, not {type(unwrapped)}")
-        if unwrapped.config.action_space != "6+2+2":
-            raise InputError("env", f"the rotate expert needs action_space='6+2+2', not "
-                                    f"{unwrapped.config.action_space!r}")
+        if unwrapped.config.action_space not in ("6+2+2", "6+2+2-relative"):
+            raise InputError("env", f"the rotate expert needs action_space '6+2+2' or "
+                                    f"'6+2+2-relative', not {unwrapped.config.action_space!r}")
         self.env = unwrapped
         self.cfg = config or ScriptedConfig()
         self._phase: str | None = None
@@ -348,6 +348,9 @@ class RotateExpert:
             targets[_ROLL] = q[_ROLL] + turn
 
     def _normalised(self, targets: np.ndarray, switches: list[float]) -> np.ndarray:
-        ranges = joint_ranges(self.env.world.robot)
-        out = list(np.asarray(targets) / ranges) + switches
+        if self.env.config.action_space.endswith("-relative"):
+            setpoints = (np.asarray(targets) - self._q()) / RELATIVE_RANGE
+        else:
+            setpoints = np.asarray(targets) / joint_ranges(self.env.world.robot)
+        out = list(setpoints) + switches
         return np.clip(np.asarray(out, dtype=np.float32), -1.0, 1.0)
