@@ -122,6 +122,14 @@ def test_relative_setpoints_add_to_the_joint_angles(rotate_env) -> None:
     expected[N.ROLL_INDEX] += 0.5 * RELATIVE_RANGE
     np.testing.assert_allclose(ctrl[:6], expected)
     np.testing.assert_allclose(absolute.ctrl(action, world, hold)[:6] != expected, True)
+    # a forced apex runs at the operator's clamp speed whatever the switch's size
+    from piratenav.control.config import ScriptedConfig
+
+    for size in (0.1, 1.0):
+        action[6] = size
+        ctrl = relative.ctrl(action, world, hold)
+        assert world.clamp_mode(N.BEND_1) == "velocity"
+        assert ctrl[N.APEX_VELOCITY_CTRL[N.BEND_1]] == pytest.approx(ScriptedConfig().clamp_speed)
 
 
 def test_rotate_observes_joint_velocities_and_roll_errors() -> None:

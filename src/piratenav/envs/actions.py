@@ -39,7 +39,9 @@ variant    size  components
                  wheels-free action for the back half (wheels 0–2) and one for the front (3–5)
 ``6+2+2-relative`` ``6+2+2`` with each setpoint relative to the joint's angle at the step's start:
            10    ``q + a · RELATIVE_RANGE`` (incremental position control); the action that holds
-                 a pose is near 0 wherever the pose is, so a policy need not reproduce ``q``
+                 a pose is near 0 wherever the pose is, so a policy need not reproduce ``q``; and
+                 binary apex switches: a forced clamp runs at the operator's clamp speed, so
+                 the two modes' actions are ±1, not an asymmetric +speed / −1
 ========== ===== =================================================================================
 
 ``6+2+2`` expresses the scripted operator's roll moves (§4.2's swaps): each half holds by its
@@ -89,6 +91,9 @@ class ActionMap:
     #: Setpoints relative to the current joint angles, ``q + a · relative_range`` (rad); 0:
     #: absolute, ``a · range``.
     relative_range: float = 0.0
+    #: A forced switched apex's speed (rad/s) whatever the switch's size; 0: ``c ·
+    #: clamp_max_speed``.
+    switch_clamp_speed: float = 0.0
 
     @property
     def size(self) -> int:
@@ -153,7 +158,8 @@ class ActionMap:
             velocity = bool(a[k] >= 0.0)
             world.set_clamp_mode(j, "velocity" if velocity else "position")
             if velocity:
-                ctrl[N.APEX_VELOCITY_CTRL[j]] = a[k] * robot.clamp_max_speed
+                ctrl[N.APEX_VELOCITY_CTRL[j]] = (self.switch_clamp_speed
+                                                 or a[k] * robot.clamp_max_speed)
             k += 1
         if self.wheel_rule == "brake":
             if hold is None:
@@ -214,8 +220,11 @@ def rotate_action_map(variant: str) -> ActionMap:
     ``6+2+2-relative``, its setpoints relative to the joint angles (module doc)."""
     if variant == "6":
         return ActionMap(variant, None, N.JOINTS, (), "none")
-    if variant in ("6+2+2", "6+2+2-relative"):
+    if variant == "6+2+2":
         return ActionMap(variant, None, N.JOINTS, (), "brake", N.APEX_JOINTS,
-                         ScriptedConfig().brake_gain,
-                         RELATIVE_RANGE if variant.endswith("-relative") else 0.0)
+                         ScriptedConfig().brake_gain)
+    if variant == "6+2+2-relative":
+        scripted = ScriptedConfig()
+        return ActionMap(variant, None, N.JOINTS, (), "brake", N.APEX_JOINTS,
+                         scripted.brake_gain, RELATIVE_RANGE, scripted.clamp_speed)
     return ActionMap(variant, N.BEND_1, tuple(j for j in N.JOINTS if j != N.BEND_1), (), "none")

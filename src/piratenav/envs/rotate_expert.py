@@ -206,10 +206,13 @@ class RotateExpert:
         return std, cen, -cen
 
     def _centredness(self) -> float:
-        """0 in the standard clamp, 1 in the centred posture (from bend_2 and bend_3)."""
+        """0 in the standard clamp, 1 in the centred posture: from bend_2 and bend_3, the inner
+        joints of the V's that are closed (an opening V's inner joint leaves the posture, and
+        would otherwise send a half-released robot back to centring)."""
         std, cen, _ = self._angles()
         q = self._q()
-        f = [(q[k] - std) / (cen - std) for k in (1, 3)]
+        closed = [k for k, half in ((1, "back"), (3, "front")) if self._opening(half) <= self.OPEN]
+        f = [(q[k] - std) / (cen - std) for k in closed or (1, 3)]
         return float(np.clip(min(f), 0.0, 1.0))
 
     def _opening(self, half: str) -> float:
@@ -317,7 +320,8 @@ class RotateExpert:
             for k in held:
                 targets[k] += self.HOLD_GAIN * (targets[k] - q[k])
         back_f, front_f, back_free, front_free = _MODES[phase]
-        speed = self.cfg.clamp_speed / robot.clamp_max_speed
+        relative = self.env.config.action_space.endswith("-relative")
+        speed = 1.0 if relative else self.cfg.clamp_speed / robot.clamp_max_speed
         switches = [speed if back_f else -1.0, speed if front_f else -1.0,
                     1.0 if back_free else -1.0, 1.0 if front_free else -1.0]
         return self._normalised(targets, switches)
