@@ -47,7 +47,8 @@ a robot off the goal and not centred centres; in the centred posture a V that is
 with its half's move (open to hover, turn, then clamp once its half's turn is done), and with
 both V's clamped the back follows if the halves are at different rolls (the back's turn still
 to go, front error − back error, over :attr:`RotateExpert.TURN_TOLERANCE`), otherwise the front
-turns. What a policy does not see: the move the robot was in, which widens the tolerance that
+turns; with both V's open (a learner's state, never the expert's) the half nearer the end of
+its turn clamps first. What a policy does not see: the move the robot was in, which widens the tolerance that
 ends a half's turn while its V clamps (:attr:`RotateExpert.RECLAMP`, against flicking between
 opening and closing) and keeps a clamping V's move on until its joints have settled
 (:attr:`RotateExpert.SETTLED`, joint velocities; without it the other half let go of a V that
@@ -236,6 +237,9 @@ class RotateExpert:
         c = self._centredness()
         front_turn, back_turn = self.turns()
         p = self._phase
+        if min(self._opening("back"), self._opening("front")) > self.OPEN:
+            # both V's open (only a learner gets here): the half nearer its turn's end clamps
+            return "back clamp" if abs(back_turn) <= abs(front_turn) else "front clamp"
         if c >= self.MIDWAY:
             for half, turn in (("back", back_turn), ("front", front_turn)):
                 o = self._opening(half)
