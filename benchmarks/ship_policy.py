@@ -65,11 +65,14 @@ RECIPES: dict[str, dict[str, Any]] = {
                   "overrides": {**_FINE_TUNE, "policy.model": "state-mlp",
                                 "policy.mlp_hidden": [256, 256], "bc.epochs": 60,
                                 "ppo.log_std_init": -2.3, "ppo.ent_coef": 0.0}},
-    # ``6+2+2``: the only rotate action space that expresses the clamp-swap-roll moves; the
+    # ``6+2+2-relative``: the clamp-swap-roll moves with setpoints relative to the joint angles
+    # and binary apex switches (absolute setpoints and +speed/−1 switches cloned to 0%); the
+    # joints' velocities (has a clamping V settled?) and the wrapped roll errors observed; the
     # per-step expert's episodes (cloning the operator's failed: 0 of 30); the previous action
     # hidden; a state MLP as the turns'
-    "rotate": {"env": {"randomize": True, "success_halves": "both", "action_space": "6+2+2",
-                       "observe_previous_action": False},
+    "rotate": {"env": {"randomize": True, "success_halves": "both",
+                       "action_space": "6+2+2-relative", "observe_joint_velocities": True,
+                       "observe_roll_errors": True, "observe_previous_action": False},
                "demos": 100, "expert": True,
                "overrides": {**_FINE_TUNE, "policy.model": "state-mlp",
                              "policy.mlp_hidden": [256, 256], "bc.epochs": 60,
