@@ -10,7 +10,8 @@ starts clamped 0.4 m into the lead-in (roll joint), rolled 2·tolerance … π a
 Observation: ``state`` adds θ (front roll, the §4.2 "relative rotation on the Z axis of the front
 of the robot with respect to the pipe"), the back half's roll and the clamping distances, and
 on request the joints' angular velocities (``observe_joint_velocities``) and both halves' wrapped
-roll errors (``observe_roll_errors``); ``goal`` is θ_g. Reward (eq. 4.1): ``clamp`` = −‖p0 − p2‖⁴, ``angle`` = −4·|θ − θ_g|.
+roll errors (``observe_roll_errors``); ``goal`` is θ_g. Reward (eq. 4.1): ``clamp`` =
+−‖p0 − p2‖⁴, ``angle`` = −4·|θ − θ_g|.
 Success (terminates), by ``success_rule``: ``held`` (default) — the roll within ``tolerance_deg``
 with both V's clamped (:func:`~piratenav.envs.common.clamped_halves`), without a break for
 ``hold_seconds`` (0.5 s): the clamped, rolled robot the next option starts from; ``thesis`` —

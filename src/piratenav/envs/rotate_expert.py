@@ -48,9 +48,9 @@ with its half's move (open to hover, turn, then clamp once its half's turn is do
 both V's clamped the back follows if the halves are at different rolls (the back's turn still
 to go, front error − back error, over :attr:`RotateExpert.TURN_TOLERANCE`), otherwise the front
 turns; with both V's open (a learner's state, never the expert's) the half nearer the end of
-its turn clamps first. What a policy does not see: the move the robot was in, which widens the tolerance that
-ends a half's turn while its V clamps (:attr:`RotateExpert.RECLAMP`, against flicking between
-opening and closing) and keeps a clamping V's move on until its joints have settled
+its turn clamps first. What a policy does not see: the move the robot was in, which widens the
+tolerance that ends a half's turn while its V clamps (:attr:`RotateExpert.RECLAMP`, against
+flicking between opening and closing) and keeps a clamping V's move on until its joints have settled
 (:attr:`RotateExpert.SETTLED`, joint velocities; without it the other half let go of a V that
 was still closing, and the robot slid down vertical pipes) or :attr:`RotateExpert.CLAMP_PATIENCE`
 has passed; and the time the move began, for a safety net: a turn that has not got there after
@@ -67,7 +67,7 @@ import numpy as np
 
 from piratenav.control.config import ScriptedConfig
 from piratenav.control.moves import posture
-from piratenav.envs.actions import RELATIVE_RANGE, joint_ranges
+from piratenav.envs.actions import joint_ranges
 from piratenav.envs.common import pipe_diameter_at
 from piratenav.errors import InputError
 from piratenav.pipes.route import roll_angle, wrap_angle
@@ -93,8 +93,8 @@ _ROLL = N.ROLL_INDEX
 
 class RotateExpert:
     """Labels of the scripted roll for the current state of a Rotate-v0 env with
-    ``action_space`` ``"6+2+2"`` or ``"6+2+2-relative"`` (module doc). Call :meth:`reset` after every ``env.reset``;
-    :meth:`action` reads the world and changes nothing in it."""
+    ``action_space`` ``"6+2+2"`` or ``"6+2+2-relative"`` (module doc). Call :meth:`reset`
+    after every ``env.reset``; :meth:`action` reads the world and changes nothing in it."""
 
     PHASES = tuple(_MODES)
     #: Largest turn of one swap (rad); the operator's is 25°, but the centred posture puts the
@@ -324,8 +324,9 @@ class RotateExpert:
             for k in held:
                 targets[k] += self.HOLD_GAIN * (targets[k] - q[k])
         back_f, front_f, back_free, front_free = _MODES[phase]
-        relative = self.env.config.action_space.endswith("-relative")
-        speed = 1.0 if relative else self.cfg.clamp_speed / robot.clamp_max_speed
+        # binary switches (the map forces its own clamp speed) or the speed as the switch
+        binary = bool(self.env.task.action_map.switch_clamp_speed)
+        speed = 1.0 if binary else self.cfg.clamp_speed / robot.clamp_max_speed
         switches = [speed if back_f else -1.0, speed if front_f else -1.0,
                     1.0 if back_free else -1.0, 1.0 if front_free else -1.0]
         return self._normalised(targets, switches)
@@ -356,8 +357,9 @@ class RotateExpert:
             targets[_ROLL] = q[_ROLL] + turn
 
     def _normalised(self, targets: np.ndarray, switches: list[float]) -> np.ndarray:
-        if self.env.config.action_space.endswith("-relative"):
-            setpoints = (np.asarray(targets) - self._q()) / RELATIVE_RANGE
+        relative = self.env.task.action_map.relative_range
+        if relative:
+            setpoints = (np.asarray(targets) - self._q()) / relative
         else:
             setpoints = np.asarray(targets) / joint_ranges(self.env.world.robot)
         out = list(setpoints) + switches
