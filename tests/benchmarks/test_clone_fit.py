@@ -2,22 +2,19 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "clone_fit.py"
+from tests.benchmarks.loading import load_benchmark
+
 
 
 @pytest.fixture(scope="module")
 def clone_fit():
-    spec = importlib.util.spec_from_file_location("clone_fit", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_benchmark("clone_fit")
 
 
 def write_demos(folder: Path, episodes: int = 6, steps: int = 40) -> None:

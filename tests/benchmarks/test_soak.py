@@ -3,7 +3,6 @@ see the failure it counts."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import subprocess
 import sys
@@ -15,16 +14,14 @@ import pytest
 
 from piratenav.pipes.presets import preset
 from piratenav.sim.world import build_world
+from tests.benchmarks.loading import load_benchmark
 
 SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "soak.py"
 
 
 @pytest.fixture(scope="module")
 def soak():
-    spec = importlib.util.spec_from_file_location("soak", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_benchmark("soak")
 
 
 def test_four_episodes_one_json_object() -> None:
