@@ -132,6 +132,25 @@ def test_relative_setpoints_add_to_the_joint_angles(rotate_env) -> None:
         assert ctrl[N.APEX_VELOCITY_CTRL[N.BEND_1]] == pytest.approx(ScriptedConfig().clamp_speed)
 
 
+def test_mixed_setpoints_keep_the_apexes_absolute(rotate_env) -> None:
+    """``6+2+2-mixed``: bends and roll relative to the joint angles, the apexes absolute."""
+    from piratenav.envs.actions import RELATIVE_RANGE, joint_ranges
+
+    world = rotate_env.world
+    mixed = rotate_action_map("6+2+2-mixed")
+    assert mixed.layout == rotate_action_map("6+2+2").layout
+    assert mixed.absolute_joints == N.APEX_JOINTS
+    hold = mixed.start_hold(world)
+    q = world.joint_angles()
+    action = np.r_[np.full(6, 0.4), -1.0, -1.0, -1.0, -1.0]
+    ctrl = mixed.ctrl(action, world, hold)
+    ranges = joint_ranges(world.robot)
+    for j in N.JOINTS:
+        i = N.JOINT_INDEX[j]
+        expected = 0.4 * ranges[i] if j in N.APEX_JOINTS else q[i] + 0.4 * RELATIVE_RANGE
+        assert ctrl[i] == pytest.approx(expected), j
+
+
 def test_rotate_observes_joint_velocities_and_roll_errors() -> None:
     from piratenav.envs.rotate import JOINT_SPEED_BOUND
 

@@ -70,3 +70,12 @@ def test_the_expert_rolls_with_relative_setpoints() -> None:
     assert info["success"], info
     assert phases[0] == "centre" and phases[-1] == "hold"
     env.close()
+
+
+def test_the_expert_rolls_with_mixed_setpoints() -> None:
+    """``6+2+2-mixed``: the same moves, the apexes' setpoints absolute, the others relative."""
+    env = gym.make(ROTATE, **{**ENV, "action_space": "6+2+2-mixed"}).unwrapped
+    info, phases = run_expert(env, seed=0)
+    assert info["success"], info
+    assert phases[0] == "centre" and phases[-1] == "hold"
+    env.close()

@@ -42,6 +42,10 @@ variant    size  components
                  a pose is near 0 wherever the pose is, so a policy need not reproduce ``q``; and
                  binary apex switches: a forced clamp runs at the operator's clamp speed, so
                  the two modes' actions are ±1, not an asymmetric +speed / −1
+``6+2+2-mixed`` ``6+2+2-relative`` but for the apexes (``bend_1``, ``bend_4``), whose setpoints
+           10    stay absolute (``a · range``): a clamping V presses as hard as the servo's error
+                 to an overbent apex, which is one angle per pipe, not an offset that must be
+                 reproduced to the radian at every step
 ========== ===== =================================================================================
 
 ``6+2+2`` expresses the scripted operator's roll moves (§4.2's swaps): each half holds by its
@@ -94,6 +98,8 @@ class ActionMap:
     #: A forced switched apex's speed (rad/s) whatever the switch's size; 0: ``c ·
     #: clamp_max_speed``.
     switch_clamp_speed: float = 0.0
+    #: Joints whose setpoints stay absolute (``a · range``) in a relative map.
+    absolute_joints: tuple[str, ...] = ()
 
     @property
     def size(self) -> int:
@@ -152,7 +158,8 @@ class ActionMap:
         q = world.joint_angles() if self.relative_range else None
         for j in self.servo_joints:
             i = N.JOINT_INDEX[j]
-            ctrl[i] = a[k] * ranges[i] if q is None else q[i] + a[k] * self.relative_range
+            absolute = q is None or j in self.absolute_joints
+            ctrl[i] = a[k] * ranges[i] if absolute else q[i] + a[k] * self.relative_range
             k += 1
         for j in self.switched_apexes:
             velocity = bool(a[k] >= 0.0)
@@ -217,14 +224,16 @@ def drive_action_map(variant: str, clamp_joint: str = N.BEND_1,
 def rotate_action_map(variant: str) -> ActionMap:
     """§4.2: ``6`` joint setpoints, ``5+1``: bend_1 in velocity mode plus five setpoints, or
     ``6+2+2``: six setpoints, two apex switches, two wheels-free actions, and
-    ``6+2+2-relative``, its setpoints relative to the joint angles (module doc)."""
+    ``6+2+2-relative``, its setpoints relative to the joint angles, or ``6+2+2-mixed``, relative
+    but for the apexes (module doc)."""
     if variant == "6":
         return ActionMap(variant, None, N.JOINTS, (), "none")
     if variant == "6+2+2":
         return ActionMap(variant, None, N.JOINTS, (), "brake", N.APEX_JOINTS,
                          ScriptedConfig().brake_gain)
-    if variant == "6+2+2-relative":
+    if variant in ("6+2+2-relative", "6+2+2-mixed"):
         scripted = ScriptedConfig()
+        absolute = N.APEX_JOINTS if variant == "6+2+2-mixed" else ()
         return ActionMap(variant, None, N.JOINTS, (), "brake", N.APEX_JOINTS,
-                         scripted.brake_gain, RELATIVE_RANGE, scripted.clamp_speed)
+                         scripted.brake_gain, RELATIVE_RANGE, scripted.clamp_speed, absolute)
     return ActionMap(variant, N.BEND_1, tuple(j for j in N.JOINTS if j != N.BEND_1), (), "none")

@@ -20,7 +20,8 @@ or both halves' with ``success_halves="both"``. Actions (§4.2): ``6`` joint set
 ``bend_1`` velocity-driven (forced clamping, §6.5) and five setpoints, wheels held at 0; or
 ``6+2+2``, which can express the scripted operator's swaps: six setpoints, a mode switch per apex
 (forced clamp or servo) and a wheels-free action per half (free or braked); or
-``6+2+2-relative``, the same with setpoints relative to the joint angles; see
+``6+2+2-relative``, the same with setpoints relative to the joint angles, or ``6+2+2-mixed``,
+relative but for the two apexes (absolute, so a clamp presses by the servo's error); see
 :mod:`piratenav.envs.actions`.
 """
 
@@ -57,7 +58,7 @@ START_S = 0.1
 class RotateConfig(EnvConfig):
     """Rotate options (defaults: §4.2, §5.3, §6.5)."""
 
-    action_space: Literal["6", "5+1", "6+2+2", "6+2+2-relative"] = "5+1"
+    action_space: Literal["6", "5+1", "6+2+2", "6+2+2-relative", "6+2+2-mixed"] = "5+1"
     max_episode_seconds: float = Field(default=20.0, gt=0.0, le=3600.0)
     #: ``held``: the roll must stay within the tolerance, both V's clamped, this long (s).
     hold_seconds: float = Field(default=0.5, ge=0.0, le=10.0)

@@ -93,7 +93,7 @@ _ROLL = N.ROLL_INDEX
 
 class RotateExpert:
     """Labels of the scripted roll for the current state of a Rotate-v0 env with
-    ``action_space`` ``"6+2+2"`` or ``"6+2+2-relative"`` (module doc). Call :meth:`reset`
+    ``action_space`` ``"6+2+2"``, ``"6+2+2-relative"`` or ``"6+2+2-mixed"`` (module doc). Call :meth:`reset`
     after every ``env.reset``; :meth:`action` reads the world and changes nothing in it."""
 
     PHASES = tuple(_MODES)
@@ -147,9 +147,10 @@ class RotateExpert:
         unwrapped = getattr(env, "unwrapped", env)
         if not isinstance(unwrapped, RotateEnv):
             raise InputError("env", f"the rotate expert labels Rotate-v0, not {type(unwrapped)}")
-        if unwrapped.config.action_space not in ("6+2+2", "6+2+2-relative"):
-            raise InputError("env", f"the rotate expert needs action_space '6+2+2' or "
-                                    f"'6+2+2-relative', not {unwrapped.config.action_space!r}")
+        if unwrapped.config.action_space not in ("6+2+2", "6+2+2-relative", "6+2+2-mixed"):
+            raise InputError("env", f"the rotate expert needs action_space '6+2+2', "
+                                    f"'6+2+2-relative' or '6+2+2-mixed', not "
+                                    f"{unwrapped.config.action_space!r}")
         self.env = unwrapped
         self.cfg = config or ScriptedConfig()
         self._phase: str | None = None
@@ -357,10 +358,13 @@ class RotateExpert:
             targets[_ROLL] = q[_ROLL] + turn
 
     def _normalised(self, targets: np.ndarray, switches: list[float]) -> np.ndarray:
-        relative = self.env.task.action_map.relative_range
-        if relative:
-            setpoints = (np.asarray(targets) - self._q()) / relative
+        amap = self.env.task.action_map
+        absolute = np.asarray(targets) / joint_ranges(self.env.world.robot)
+        if amap.relative_range:
+            setpoints = (np.asarray(targets) - self._q()) / amap.relative_range
+            for j in amap.absolute_joints:
+                setpoints[N.JOINT_INDEX[j]] = absolute[N.JOINT_INDEX[j]]
         else:
-            setpoints = np.asarray(targets) / joint_ranges(self.env.world.robot)
+            setpoints = absolute
         out = list(setpoints) + switches
         return np.clip(np.asarray(out, dtype=np.float32), -1.0, 1.0)
