@@ -155,3 +155,36 @@ def test_expert_for_picks_the_rotate_expert() -> None:
     env = gym.make(ROTATE, action_space="6+2+2", randomize=False).unwrapped
     assert isinstance(expert_for(env), RotateExpert)
     assert isinstance(expert_for(gym.make(TURN, **ENV)), EnterTurnExpert)
+
+
+def test_the_front_clamp_ends_when_the_front_v_counts_as_clamped() -> None:
+    """``clamp_until="clamped"`` (the default) is a function of the pose: the pull starts, or the
+    robot stays still in the held state, once the task counts the front V clamped; ``"time"``
+    keeps the operator's timed clamp; anything else is refused."""
+    env = gym.make(TURN, p_tee=1.0, tee_orientation="transversal", **ENV).unwrapped
+    expert = EnterTurnExpert(env)
+    assert expert.clamp_until == "clamped"
+    env.reset(seed=3)
+    expert.reset()
+    info: dict = {}
+    previous, clamp_start, phases = "", 0.0, []
+    for _ in range(env.config.max_steps):
+        phase = expert.phase()
+        now = float(env.world.data.time)
+        if phase == "clamp front" and previous != phase:
+            clamp_start = now
+        if phase == "pull" and previous == "clamp front":
+            clamped, inside = expert._front_clamped()
+            assert (clamped and not inside) or now - clamp_start >= expert.CLAMP_PATIENCE
+        if phase == "clamp front" and now - clamp_start < expert.CLAMP_PATIENCE:
+            assert not (expert._front_clamped()[0] and not expert._front_clamped()[1])
+        phases.append(phase)
+        previous = phase
+        _, _, terminated, truncated, info = env.step(expert.action())
+        if terminated or truncated:
+            break
+    assert info["success"] and "clamp front" in phases
+    timed = EnterTurnExpert(env, clamp_until="time")
+    assert timed.clamp_until == "time"
+    with pytest.raises(InputError, match="clamp_until"):
+        EnterTurnExpert(env, clamp_until="never")

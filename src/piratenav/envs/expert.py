@@ -16,7 +16,10 @@ a learner visits (DAgger: Ross et al., 2011), not only the states the operator v
   path one section length ahead (:meth:`~piratenav.control.turning.TurningController._lead_front`);
   the wheels push at ``push_speed`` (wheel 4, on the outer wall, backward);
 * **clamp the front**: the front V's centred clamp in the outlet, its sections along the outlet's
-  axis; wheels stopped; for the operator's clamp time and settling wait;
+  axis; wheels stopped; until the front V counts as clamped (as the task measures it), or with
+  ``clamp_until="time"`` for the operator's clamp time and settling wait (a memory of time a
+  policy cannot see: its clones drove on through a clamp the pose did not show); a front clamped
+  inside the outlet stays still, the task's held state;
 * **pull**: the back half follows the path backwards
   (:meth:`~piratenav.control.turning.TurningController._trail_back`), the front V holds its
   clamp, all wheels drive at ``pull_speed`` (wheel 1 backward) — until the task ends with the
@@ -63,8 +66,14 @@ class EnterTurnExpert:
     Call :meth:`reset` after every ``env.reset``; :meth:`action` reads the world and changes
     nothing in it."""
 
-    def __init__(self, env: object, config: ScriptedConfig | None = None) -> None:
+    def __init__(self, env: object, config: ScriptedConfig | None = None,
+                 clamp_until: str | None = None) -> None:
         from piratenav.envs.enter_turn import EnterTurnEnv
+
+        clamp_until = clamp_until or self.CLAMP_UNTIL
+        if clamp_until not in ("time", "clamped"):
+            raise InputError("clamp_until", f"'time' or 'clamped', not {clamp_until!r}")
+        self.clamp_until = clamp_until
 
         unwrapped = getattr(env, "unwrapped", env)
         if not isinstance(unwrapped, EnterTurnEnv):
@@ -104,13 +113,40 @@ class EnterTurnExpert:
             return 2
         return 3
 
+    #: The default of ``clamp_until`` (:meth:`_clamp_done`).
+    CLAMP_UNTIL = "clamped"
+    #: ``clamp_until="clamped"``: how long (s) the front may try to clamp before the pull goes on
+    #: anyway.
+    CLAMP_PATIENCE = 2.0
+
+    def _front_clamped(self) -> tuple[bool, bool]:
+        """(clamped, inside): whether the front V counts as clamped, as the task measures it,
+        and whether it is also inside the target outlet (the ``held`` state)."""
+        from piratenav.envs.common import clamped_halves
+
+        env = self.env
+        reading = env.sensors.read(with_image=False)
+        clamped = clamped_halves(env.world, reading, env.config.clamp_tolerance)[1]
+        return clamped, clamped and env.task.in_outlet(reading)
+
+    def _clamp_done(self, now: float) -> bool:
+        """Whether ``clamp front`` hands over to ``pull``: after the operator's clamp time and
+        settling wait (``clamp_until="time"``), or (``"clamped"``, a function of the pose) once
+        the front V counts as clamped outside the outlet — clamped inside, the task's held
+        state, the wheels stay still — or after :attr:`CLAMP_PATIENCE`."""
+        waited = now - self._since
+        if self.clamp_until == "time":
+            return waited >= self.cfg.clamp_time + 0.2
+        clamped, inside = self._front_clamped()
+        return (clamped and not inside) or waited >= self.CLAMP_PATIENCE
+
     def phase(self) -> str:
         """The phase of the turn now (module doc): the furthest one the pose has reached this
-        episode — the operator's phases only move on — and ``pull`` once the front has had the
-        operator's clamp time and settling wait to clamp."""
+        episode — the operator's phases only move on — and ``pull`` once the front has clamped
+        (:meth:`_clamp_done`)."""
         now = float(self.env.world.data.time)
         k = max(self._phase, self._geometric_phase())
-        if k == 3 and now - self._since >= self.cfg.clamp_time + 0.2 and self._phase >= 3:
+        if k == 3 and self._phase >= 3 and self._clamp_done(now):
             k = 4
         if k != self._phase:
             self._phase, self._since = k, now
