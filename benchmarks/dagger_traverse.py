@@ -84,17 +84,21 @@ def run_round(r: int, learner: Path, previous: Path, out: Path, episodes: int, b
                                        "piratenav " + " ".join(clone)],
             "episodes": this["episodes"], "decisions": this["decisions"],
             "learner_success_rate": this["learner_success_rate"],
-            "learner_reasons": _reasons(manifest, r),
+            "learner_reasons": _reasons(manifest),
             "aggregate_episodes": len(manifest["episodes"]),
             "aggregate_decisions": int(sum(e["steps"] for e in manifest["episodes"])),
             "rollout_wall_time": this["wall_time"], "clone_wall_time": summary["wall_time"],
             "bc": summary.get("bc"), "machine": summary.get("machine")}
 
 
-def _reasons(manifest: dict[str, Any], r: int) -> dict[str, int]:
+def _reasons(manifest: dict[str, Any]) -> dict[str, int]:
+    """How the roll-outs of the manifest's last round ended. Its rows carry the aggregate's
+    round number, which in a continued run (``--demos`` a previous run's aggregate) is not this
+    run's ``r``."""
+    last = manifest["dagger"]["rounds"][-1]["round"]
     out: dict[str, int] = {}
     for row in manifest["episodes"]:
-        if row.get("round") == r:
+        if row.get("round") == last:
             out[row["ended_by"]] = out.get(row["ended_by"], 0) + 1
     return out
 

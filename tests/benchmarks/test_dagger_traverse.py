@@ -38,3 +38,14 @@ def test_two_rounds_aggregate_and_resume(tmp_path: Path) -> None:
     assert dagger_traverse.main(argv) == 0  # done: nothing is recorded or cloned again
     assert model.stat().st_mtime_ns == stamp
     assert json.loads((out / "dagger.json").read_text())["rounds"] == log["rounds"]
+
+
+def test_a_continued_runs_reasons_are_its_own_rounds() -> None:
+    """The rows of an aggregate carry its round numbers; a run continued from round 2 reports
+    round 3's roll-outs as its first round's, not the aggregate's round 1."""
+    manifest = {"dagger": {"rounds": [{"round": 1}, {"round": 2}, {"round": 3}]},
+                "episodes": [{"round": 1, "ended_by": "success"},
+                             {"round": 2, "ended_by": "success"},
+                             {"round": 3, "ended_by": "time limit"},
+                             {"round": 3, "ended_by": "success"}, {}]}
+    assert dagger_traverse._reasons(manifest) == {"time limit": 1, "success": 1}
