@@ -77,15 +77,16 @@ RECIPES: dict[str, dict[str, Any]] = {
                "overrides": {**_FINE_TUNE, "policy.model": "state-mlp",
                              "policy.mlp_hidden": [256, 256], "bc.epochs": 60,
                              "ppo.log_std_init": -2.3, "ppo.ent_coef": 0.0}},
-    # the operator's controls replay only with a servo-held clamp joint and all six wheels
-    # (signed: the follow-the-leader pushes with wheel 4 backward); the start rolled as the
-    # rotate option leaves it; the map's view of the turn; the previous action hidden against
-    # cloning's copycat shortcut; the narrow noise of back-turn; a state MLP (the map state
-    # says where the robot is in the turn) wide enough to fit the operator's phases
+    # a servo-held clamp joint and all six wheels (signed: the follow-the-leader pushes with
+    # wheel 4 backward); the start rolled as the rotate option leaves it; the map's view of the
+    # turn; the previous action hidden against cloning's copycat shortcut; the per-step
+    # expert's episodes (its front clamp ends when the front V counts as clamped, which the
+    # pose shows; until 2026-12-22 the operator's, whose clamp ends by time); the narrow noise
+    # of back-turn; a state MLP (the map state says where the robot is in the turn)
     "enter-turn": {"env": {"randomize": True, "action_space": "12-signed", "forced_clamp": False,
                            "tee_orientation": "random", "start_roll": "aligned",
                            "map_state": True, "observe_previous_action": False},
-                   "demos": 100, "demo_attempts": 400,
+                   "demos": 100, "expert": True,
                    "overrides": {**_FINE_TUNE, "policy.model": "state-mlp",
                                  "policy.mlp_hidden": [256, 256], "bc.epochs": 60,
                                  "ppo.log_std_init": -2.3, "ppo.ent_coef": 0.0}},
