@@ -63,18 +63,11 @@ def test_action_before_reset_is_an_error(rotate_env) -> None:
         RotateExpert(rotate_env).phase()
 
 
-def test_the_expert_rolls_with_relative_setpoints() -> None:
-    """``6+2+2-relative``: the same moves, its setpoints given as changes of the joint angles."""
-    env = gym.make(ROTATE, **{**ENV, "action_space": "6+2+2-relative"}).unwrapped
-    info, phases = run_expert(env, seed=0)
-    assert info["success"], info
-    assert phases[0] == "centre" and phases[-1] == "hold"
-    env.close()
-
-
-def test_the_expert_rolls_with_mixed_setpoints() -> None:
-    """``6+2+2-mixed``: the same moves, the apexes' setpoints absolute, the others relative."""
-    env = gym.make(ROTATE, **{**ENV, "action_space": "6+2+2-mixed"}).unwrapped
+@pytest.mark.parametrize("variant", ["6+2+2-relative", "6+2+2-mixed"])
+def test_the_expert_rolls_with_relative_setpoints(variant: str) -> None:
+    """``6+2+2-relative``: the same moves, its setpoints given as changes of the joint angles;
+    ``6+2+2-mixed``: the same, but the apexes' setpoints absolute."""
+    env = gym.make(ROTATE, **{**ENV, "action_space": variant}).unwrapped
     info, phases = run_expert(env, seed=0)
     assert info["success"], info
     assert phases[0] == "centre" and phases[-1] == "hold"

@@ -93,8 +93,9 @@ _ROLL = N.ROLL_INDEX
 
 class RotateExpert:
     """Labels of the scripted roll for the current state of a Rotate-v0 env with
-    ``action_space`` ``"6+2+2"``, ``"6+2+2-relative"`` or ``"6+2+2-mixed"`` (module doc). Call :meth:`reset`
-    after every ``env.reset``; :meth:`action` reads the world and changes nothing in it."""
+    ``action_space`` ``"6+2+2"``, ``"6+2+2-relative"`` or ``"6+2+2-mixed"`` (module doc). Call
+    :meth:`reset` after every ``env.reset``; :meth:`action` reads the world and changes nothing
+    in it."""
 
     PHASES = tuple(_MODES)
     #: Largest turn of one swap (rad); the operator's is 25°, but the centred posture puts the
