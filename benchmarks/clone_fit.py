@@ -22,8 +22,9 @@ from pathlib import Path
 import numpy as np
 
 
-def load(folder: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(inputs, actions, episode index) of every step of the folder's episodes."""
+def load(folder: Path, previous: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(inputs, actions, episode index) of every step of the folder's episodes; with
+    ``previous`` the inputs end with the action executed one step before (zeros at the start)."""
     xs, ys, es = [], [], []
     files = sorted(folder.glob("episode-*.npz"))
     if not files:
@@ -31,6 +32,9 @@ def load(folder: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     for i, f in enumerate(files):
         d = np.load(f)
         parts = [d["obs_state"]] + ([d["obs_goal"]] if "obs_goal" in d.files else [])
+        if previous:
+            executed = d["executed"] if "executed" in d.files else d["actions"]
+            parts.append(np.concatenate([np.zeros_like(executed[:1]), executed[:-1]]))
         xs.append(np.concatenate(parts, axis=1))
         ys.append(d["actions"])
         es.append(np.full(len(d["actions"]), i))
@@ -49,6 +53,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--switches", default="auto",
                     help="indices read by sign, comma-separated; auto: the last 4 of a 10-wide "
                          "(rotate 6+2+2) action, none otherwise")
+    ap.add_argument("--previous-action", action="store_true",
+                    help="add the action executed one step before to the inputs")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
@@ -60,7 +66,7 @@ def main(argv: list[str] | None = None) -> int:
         raise SystemExit(f"--hidden: comma-separated integers, got {args.hidden!r}") from None
     torch.manual_seed(args.seed)
     torch.set_num_threads(1)
-    x, y, ep = load(args.demos)
+    x, y, ep = load(args.demos, args.previous_action)
     n_ep = int(ep.max()) + 1
     rng = np.random.default_rng(args.seed)
     held = np.isin(ep, rng.choice(n_ep, max(1, int(round(n_ep * args.holdout))), replace=False))
@@ -94,16 +100,25 @@ def main(argv: list[str] | None = None) -> int:
     with torch.no_grad():
         pred_v, pred_t = net(xv).numpy(), net(xt).numpy()
 
-    def scores(pred: np.ndarray, target: np.ndarray) -> dict[str, float | None]:
+    def scores(pred: np.ndarray, target: np.ndarray, episode: np.ndarray
+               ) -> dict[str, float | None]:
+        agree = (pred[:, switches] >= 0) == (target[:, switches] >= 0)
+        # the steps where a switch label differs from the step before's, in the same episode
+        flips = np.zeros(len(target), dtype=bool)
+        if switches:
+            signs = target[:, switches] >= 0
+            flips[1:] = (signs[1:] != signs[:-1]).any(axis=1) & (episode[1:] == episode[:-1])
         return {"continuous_mae": round(float(np.abs(pred[:, cont] - target[:, cont]).mean()), 4),
-                "switch_sign_agreement": (round(float(((pred[:, switches] >= 0)
-                                                        == (target[:, switches] >= 0)).mean()), 4)
-                                          if switches else None)}
+                "switch_sign_agreement": round(float(agree.mean()), 4) if switches else None,
+                "switch_agreement_at_flips": (round(float(agree[flips].all(axis=1).mean()), 4)
+                                              if flips.any() else None)}
 
     out = {"demos": str(args.demos), "episodes": n_ep, "steps": int(len(y)),
            "held_out_episodes": int(len(np.unique(ep[held]))), "hidden": hidden,
            "epochs": args.epochs, "lr": args.lr, "seed": args.seed,
-           "held_out": scores(pred_v, y[held]), "train": scores(pred_t, y[~held]),
+           "previous_action": args.previous_action,
+           "held_out": scores(pred_v, y[held], ep[held]),
+           "train": scores(pred_t, y[~held], ep[~held]),
            "wall_s": round(time.perf_counter() - t0, 1)}
     if args.json:
         print(json.dumps(out))
@@ -112,7 +127,8 @@ def main(argv: list[str] | None = None) -> int:
         for part in ("train", "held_out"):
             s = out[part]
             print(f"  {part}: continuous MAE {s['continuous_mae']}, switch sign agreement "
-                  f"{s['switch_sign_agreement']}")
+                  f"{s['switch_sign_agreement']}, all switches right where a label flips "
+                  f"{s['switch_agreement_at_flips']}")
     return 0
 
 

@@ -72,3 +72,41 @@ def test_the_expert_rolls_with_relative_setpoints(variant: str) -> None:
     assert info["success"], info
     assert phases[0] == "centre" and phases[-1] == "hold"
     env.close()
+
+
+def test_an_expert_with_observed_memory_labels_from_what_a_policy_sees() -> None:
+    """``memory="observed"`` (the default where the env shows the previous action): the move
+    comes from the pose and the previous action alone, so a fresh expert labels every state as
+    the one that drove there (DAgger's labels are a function of the learner's observation), and
+    the previous action's move reads back off its switches."""
+    env = gym.make(ROTATE, **{**ENV, "action_space": "6+2+2-mixed",
+                              "observe_previous_action": True}).unwrapped
+    expert = RotateExpert(env)
+    assert expert.memory == "observed"
+    env.reset(seed=0)
+    expert.reset()
+    same = {"uncentre": "centre"}  # one mode, the same switches
+    info: dict = {}
+    for t in range(env.config.max_steps):
+        phase = expert.phase()
+        action = expert.action()
+        if t % 5 == 0:
+            fresh = RotateExpert(env)
+            fresh.reset()
+            assert fresh.phase() == phase
+            np.testing.assert_array_equal(fresh.action(), action)
+        _, _, terminated, truncated, info = env.step(action)
+        assert expert.previous_move() == same.get(phase, phase)
+        if terminated or truncated:
+            break
+    assert info["success"], info
+    env.close()
+
+
+def test_the_memory_follows_what_the_env_shows() -> None:
+    hidden = gym.make(ROTATE, **{**ENV, "observe_previous_action": False}).unwrapped
+    assert RotateExpert(hidden).memory == "own"
+    assert RotateExpert(hidden, memory="observed").memory == "observed"
+    with pytest.raises(InputError, match="memory"):
+        RotateExpert(hidden, memory="none")
+    hidden.close()

@@ -14,7 +14,8 @@ import pytest
 from piratenav.cli import main
 from piratenav.rl import baselines
 from piratenav.rl.baselines import beside_table, group_name, task_baselines
-from piratenav.rl.metrics import COLUMNS, breakdown, episode_row, format_row, groups, read_episodes
+from piratenav.rl.metrics import (COLUMNS, breakdown, episode_row, format_row, groups,
+                                  read_episodes, summarise)
 
 
 def info(success: bool, configuration: str, start: str = "up", wide: bool = False,
@@ -27,6 +28,13 @@ ROWS = [episode_row(info(True, "bend=tee-transversal outlet=up goal=left")),
         episode_row(info(False, "bend=tee-longitudinal outlet=sideways goal=right", wrong=True)),
         episode_row(info(True, "bend=corner outlet=sideways goal=left", "down", wide=True)),
         episode_row(info(False, "bend=tee-longitudinal outlet=down goal=left", reducer=True))]
+
+
+def test_every_unsuccessful_episode_has_a_reason() -> None:
+    rows = [dict(r) for r in ROWS] + [dict(ROWS[3], failure="left network")]
+    assert summarise(rows)["failures"] == {"wrong target": 1, "time limit": 1,
+                                           "left network": 1}
+    assert sum(summarise(rows)["failures"].values()) == sum(not r["success"] for r in rows)
 
 
 def test_groups_of_a_row() -> None:

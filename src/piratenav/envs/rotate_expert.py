@@ -57,6 +57,15 @@ has passed; and the time the move began, for a safety net: a turn that has not g
 :attr:`RotateExpert.PATIENCE` clamps where it is. The shape joints of the held half (and of both
 V's while centring) aim :attr:`RotateExpert.HOLD_GAIN` times their error past their setpoint, a
 proportional stand-in for the operator's integral correction.
+
+**Memory** (``memory``): with ``"own"`` the expert remembers its own move and when it began, as
+above. A DAgger learner's states were not driven by the expert, so that memory is a history the
+learner never had, and two identical observations can get different labels. With
+``"observed"`` (the default where the env shows the previous action) the move the robot was in
+is read off the previous action the env executed (:meth:`RotateExpert.previous_move`: its
+switches, and for a release or a clamp whether its apex setpoint opens or closes the V), and
+the timers (``PATIENCE``, ``CLAMP_PATIENCE``) are off: a label is then a function of the pose,
+the joint velocities, the goal and the previous action, all of which such a policy observes.
 """
 
 from __future__ import annotations
@@ -142,7 +151,8 @@ class RotateExpert:
     #: A turn that has not got there after this long (s) clamps where it is (safety net).
     PATIENCE = 3.0
 
-    def __init__(self, env: object, config: ScriptedConfig | None = None) -> None:
+    def __init__(self, env: object, config: ScriptedConfig | None = None,
+                 memory: str = "auto") -> None:
         from piratenav.envs.rotate import RotateEnv
 
         unwrapped = getattr(env, "unwrapped", env)
@@ -152,8 +162,17 @@ class RotateExpert:
             raise InputError("env", f"the rotate expert needs action_space '6+2+2', "
                                     f"'6+2+2-relative' or '6+2+2-mixed', not "
                                     f"{unwrapped.config.action_space!r}")
+        if memory not in ("auto", "own", "observed"):
+            raise InputError("memory", f"one of 'auto', 'own', 'observed', not {memory!r}")
         self.env = unwrapped
         self.cfg = config or ScriptedConfig()
+        #: ``own``: the move the expert was in, and when it began; ``observed``: the move the
+        #: env's previous action (the one executed, whoever chose it) was in, and no timers,
+        #: so a label is a function of what a policy that sees its previous action observes;
+        #: ``auto``: ``observed`` when the env shows the previous action, else ``own``.
+        if memory == "auto":
+            memory = "observed" if unwrapped.config.observe_previous_action else "own"
+        self.memory = memory
         self._phase: str | None = None
 
     # ---- the pose ---------------------------------------------------------------------------
@@ -193,7 +212,8 @@ class RotateExpert:
         world = self.env.world
         joints = [0, 1] if half == "back" else [3, 4, 5]
         v = world.data.qvel[world.joint_dof][joints]
-        waited = float(world.data.time) - self._since > self.CLAMP_PATIENCE
+        waited = self.memory == "own" \
+            and float(world.data.time) - self._since > self.CLAMP_PATIENCE
         return bool(np.max(np.abs(v)) < self.SETTLED) or waited
 
     def _rolled(self, tolerance: float) -> bool:
@@ -224,6 +244,27 @@ class RotateExpert:
         fit = tilt - std  # inner + outer of the centred posture
         q = self._q()[0 if half == "back" else 4]
         return float(np.clip((fit - q) / (fit - tilt), 0.0, 1.0))
+
+    def previous_move(self) -> str | None:
+        """The move the env's previous action was in, read from its switches (``_MODES``) and,
+        for a release or a clamp, from whether its apex setpoint opens or closes the V; None
+        for a mode no move has (or the episode's first step)."""
+        a = np.asarray(self.env.task.previous_action, dtype=float)
+        amap = self.env.task.action_map
+        modes = tuple(bool(a[k] > 0.0) for k in amap.switches)
+        moves = [m for m, mode in _MODES.items() if mode == modes]
+        if not np.any(a) or not moves:
+            return None
+        if len(moves) == 1 or not moves[0].endswith("release"):
+            return moves[0]
+        half = moves[0].split()[0]
+        apex = 0 if half == "back" else 4
+        q = self._q()
+        ranges = joint_ranges(self.env.world.robot)
+        relative = amap.relative_range and N.JOINTS[apex] not in amap.absolute_joints
+        target = q[apex] + a[apex] * amap.relative_range if relative else a[apex] * ranges[apex]
+        # the V closes as its apex grows (_opening)
+        return f"{half} clamp" if target > q[apex] else f"{half} release"
 
     # ---- phases ------------------------------------------------------------------------------
     def reset(self) -> None:
@@ -265,6 +306,11 @@ class RotateExpert:
         if self._phase is None:
             raise RuntimeError("RotateExpert.reset() after env.reset() first")
         now = float(self.env.world.data.time)
+        if self.memory == "observed":
+            self._phase = self.previous_move()
+            self._forced = False
+            self._phase = self._decide()
+            return self._phase
         p = self._phase
         if p.endswith("turn") and now - self._since > self.PATIENCE:
             self._forced = True

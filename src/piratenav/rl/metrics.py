@@ -132,10 +132,13 @@ def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "mean_length": mean("length"),
         "mean_exploration": mean("exploration"),
     }
+    # an episode that neither succeeded nor failed nor reached a wrong target ran out of time
     failures: dict[str, int] = {}
     for r in rows:
-        if r.get("failure"):
-            failures[r["failure"]] = failures.get(r["failure"], 0) + 1
+        reason = r.get("failure") or (None if r["success"] else
+                                      "wrong target" if r.get("wrong_target") else "time limit")
+        if reason:
+            failures[reason] = failures.get(reason, 0) + 1
     out["failures"] = failures
     return out
 
