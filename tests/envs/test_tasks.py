@@ -94,6 +94,34 @@ def test_enter_turn_map_state_places_the_robot_in_the_turn(tee_world) -> None:
     assert coords[6, 1] > 0.0  # wheel 5 in the outlet
 
 
+@pytest.mark.parametrize("env_id", ["piratenav/EnterTurn-v0", "piratenav/BackTurn-v0"])
+def test_the_clamp_margins_say_which_v_counts_as_clamped(env_id: str) -> None:
+    """``observe_clamp``: the state ends with both V's clamp margins, at least 0 exactly where
+    the task counts the V clamped; the rest of the state is as without it."""
+    import gymnasium as gym
+
+    from piratenav.envs.common import CLAMP_MARGIN_FIELDS, clamped_halves
+
+    env = gym.make(env_id, map_state=True, observe_clamp=True, randomize=True).unwrapped
+    plain = gym.make(env_id, map_state=True, randomize=True).unwrapped
+    assert env.observation_space["state"].shape[0] == plain.observation_space["state"].shape[0] \
+        + sum(f.size for f in CLAMP_MARGIN_FIELDS)
+    seen = set()
+    for seed in range(3):
+        obs, _ = env.reset(seed=seed)
+        plain_obs, _ = plain.reset(seed=seed)
+        np.testing.assert_allclose(obs["state"][:-2], plain_obs["state"])
+        for _ in range(15):
+            reading = env.sensors.read(with_image=False)
+            clamped = clamped_halves(env.world, reading, env.config.clamp_tolerance)
+            assert tuple(bool(m >= 0.0) for m in obs["state"][-2:]) == clamped
+            seen.update(clamped)
+            obs, *_ = env.step(env.action_space.sample())
+    assert seen == {True, False}
+    env.close()
+    plain.close()
+
+
 def test_enter_turn_goal_none_accepts_either_outlet(tee_world) -> None:
     world, sensors = tee_world
     net = world.network

@@ -75,6 +75,9 @@ class BackTurnConfig(DriveConfig):
     exit_margin: float = Field(default=0.02, ge=0.0, le=0.3)
     #: Append the map state (module doc) to ``state``.
     map_state: bool = False
+    #: Append both V's clamp margins (:data:`~piratenav.envs.common.CLAMP_MARGIN_FIELDS`) to
+    #: ``state``: how far each is from counting as clamped, as the task measures it.
+    observe_clamp: bool = False
 
     @model_validator(mode="after")
     def _check(self) -> BackTurnConfig:

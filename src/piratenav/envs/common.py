@@ -99,12 +99,8 @@ def clamp_limit(robot: RobotConfig, diameter: float, tolerance: float) -> float:
 def clamped_halves(world: World, reading: SensorReading, tolerance: float) -> tuple[bool, bool]:
     """(back, front): whether each V is clamped — its clamping distance at most
     :func:`clamp_limit` for the pipe at its apex wheel (wheel 1, wheel 4)."""
-    wheels = reading.wheel_positions
-    out = []
-    for distance, apex in ((reading.clamp_back, wheels[1]), (reading.clamp_front, wheels[4])):
-        limit = clamp_limit(world.robot, pipe_diameter_at(world.network, apex), tolerance)
-        out.append(distance <= limit)
-    return out[0], out[1]
+    back, front = clamp_margins(world, reading, tolerance)
+    return bool(back >= 0.0), bool(front >= 0.0)
 
 
 def needs_met(need: ClampNeed, back: bool, front: bool) -> bool:
@@ -154,6 +150,26 @@ MAP_STATE_FIELDS: list[StateField] = [
 ]
 
 
+#: Bound of the clamp margins (m); values are clipped.
+CLAMP_MARGIN_BOUND = 0.1
+CLAMP_MARGIN_FIELDS: list[StateField] = [
+    StateField("clamp_margins", 2, -CLAMP_MARGIN_BOUND, CLAMP_MARGIN_BOUND, "m",
+               "clamp_limit − clamping distance of the back and the front V (≥ 0: clamped, "
+               "as the task counts it; the joint encoders and the map's pipe diameter)"),
+]
+
+
+def clamp_margins(world: World, reading: SensorReading, tolerance: float) -> np.ndarray:
+    """(back, front): :func:`clamp_limit` less each V's clamping distance (m): at least 0
+    exactly where :func:`clamped_halves` counts the V clamped."""
+    wheels = reading.wheel_positions
+    out = []
+    for distance, apex in ((reading.clamp_back, wheels[1]), (reading.clamp_front, wheels[4])):
+        out.append(clamp_limit(world.robot, pipe_diameter_at(world.network, apex), tolerance)
+                   - distance)
+    return np.array(out)
+
+
 def section_frame(quat: np.ndarray) -> np.ndarray:
     """Rotation matrix (columns: the section's axes in the world frame) of a unit quaternion
     (w, x, y, z)."""
@@ -180,7 +196,7 @@ class MapStateTask:
     ``state`` ends with :data:`MAP_STATE_FIELDS` of the bend :meth:`map_frame` names — what a
     robot that carries a map of the network and knows its pose (odometry) says of the bend,
     where each part of the robot is in the turn (beyond the thesis, whose observation leaves
-    that to the image)."""
+    that to the image); with ``config.observe_clamp``, then :data:`CLAMP_MARGIN_FIELDS`."""
 
     def map_frame(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(junction centre, incoming axis, outgoing axis) of the bend (world frame)."""
@@ -189,6 +205,8 @@ class MapStateTask:
     def extra_state_fields(self) -> list[StateField]:
         task: Any = self  # a Task subclass: its config, the base's fields
         extra = MAP_STATE_FIELDS if task.config.map_state else []
+        if getattr(task.config, "observe_clamp", False):
+            extra = extra + CLAMP_MARGIN_FIELDS
         return super().extra_state_fields() + list(extra)  # type: ignore[misc]
 
     def extra_state(self, reading: SensorReading) -> list[np.ndarray]:
@@ -200,6 +218,8 @@ class MapStateTask:
             points = np.vstack([task.rear()[None], reading.wheel_positions, front[None]])
             out.append(map_state(junction_centre, axis_in, axis_out, reading.module_quats[-1],
                                  points, front))
+        if getattr(task.config, "observe_clamp", False):
+            out.append(clamp_margins(task.world, reading, task.config.clamp_tolerance))
         return out
 
 

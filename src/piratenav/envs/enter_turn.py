@@ -139,6 +139,9 @@ class EnterTurnConfig(DriveConfig):
     roll_noise: float = Field(default=math.radians(4.0), ge=0.0, le=math.pi / 2)
     #: Append the map state (module doc, :data:`MAP_STATE_FIELDS`) to ``state``.
     map_state: bool = False
+    #: Append both V's clamp margins (:data:`~piratenav.envs.common.CLAMP_MARGIN_FIELDS`) to
+    #: ``state``: how far each is from counting as clamped, as the task measures it.
+    observe_clamp: bool = False
     #: A static configuration of fig. 5.4 (a preset name) instead of random networks (§5.3.3).
     static: str | None = None
     lead_in: int = Field(default=4, ge=4, le=20)
