@@ -2,11 +2,13 @@
 acting alone through ``env.step`` on the evaluation seeds: how good the labels are.
 
     MUJOCO_GL=egl .venv/bin/python benchmarks/turn_expert.py [--agent enter-turn|back-turn|rotate]
-        [--episodes 50] [--seed 0] [--json]
+        [--episodes 50] [--seed 0] [--set env.KEY=VALUE ...] [--memory own|observed|none] [--json]
 
 The env is the agent's recipe's (``benchmarks/ship_policy.py``) with domain
-randomisation on and success ``held``; episode ``k`` has seed ``eval_seed(seed, k)``, the seeds
-``piratenav eval`` and the task baselines use.
+randomisation on and success ``held``, and ``--set`` on top; episode ``k`` has seed
+``eval_seed(seed, k)``, the seeds ``piratenav eval`` and the task baselines use. ``--memory``
+(rotate): what the expert remembers between steps (``RotateExpert``'s ``memory``; default: the
+previous action where the env shows it, else its own move).
 """
 
 from __future__ import annotations
@@ -37,11 +39,31 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--agent", choices=tuple(ENV_IDS), default="enter-turn")
     ap.add_argument("--episodes", type=int, default=50)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--set", action="append", default=[], metavar="env.KEY=VALUE",
+                    help="an env option on top of the recipe's (repeatable)")
+    ap.add_argument("--memory", choices=("own", "observed", "none"), default=None,
+                    help="rotate: what the expert remembers between steps")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
-    env_options = {**RECIPES[args.agent]["env"], "randomize": True, "success_rule": "held"}
-    env = gym.make(ENV_IDS[args.agent], **env_options).unwrapped
-    expert = expert_for(env)
+    from piratenav.cli.args import assignments
+    from piratenav.errors import InputError
+
+    try:
+        if args.memory and args.agent != "rotate":
+            raise InputError("--memory", "only the rotate expert has a memory option")
+        overrides = assignments(args.set, prefix="env.", command="turn_expert")
+        env_options = {**RECIPES[args.agent]["env"], "randomize": True, "success_rule": "held",
+                       **overrides}
+        env = gym.make(ENV_IDS[args.agent], **env_options).unwrapped
+    except (InputError, ValueError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    if args.memory:
+        from piratenav.envs.rotate_expert import RotateExpert
+
+        expert = RotateExpert(env, memory=args.memory)
+    else:
+        expert = expert_for(env)
     t0 = time.perf_counter()
     rows = []
     for k in range(args.episodes):
@@ -62,6 +84,7 @@ def main(argv: list[str] | None = None) -> int:
         for part in r["configuration"].split():
             by.setdefault(part, Counter())[r["success"]] += 1
     out = {"agent": args.agent, "episodes": n, "seed": args.seed, "env": env_options,
+           "memory": getattr(expert, "memory", None),
            "success_rate": sum(r["success"] for r in rows) / n,
            "wrong_target_rate": sum(r["wrong_target"] for r in rows) / n,
            "by_configuration": {c: round(v[True] / (v[True] + v[False]), 4)

@@ -50,3 +50,16 @@ def test_bad_input_is_one_line(tmp_path, clone_fit) -> None:
         clone_fit.main(["--demos", str(tmp_path / "demos"), "--holdout", "1.5"])
     with pytest.raises(SystemExit, match="--hidden"):
         clone_fit.main(["--demos", str(tmp_path / "demos"), "--hidden", "wide"])
+
+
+def test_the_previous_action_joins_the_inputs(tmp_path, clone_fit) -> None:
+    """``--previous-action``: each step's inputs end with the action executed one step before
+    (zeros at an episode's start), the ``executed`` array where the folder has one."""
+    write_demos(tmp_path / "demos", episodes=2, steps=5)
+    x, y, ep = clone_fit.load(tmp_path / "demos")
+    xp, yp, _ = clone_fit.load(tmp_path / "demos", previous=True)
+    assert xp.shape == (10, x.shape[1] + 10)
+    np.testing.assert_array_equal(xp[:, :x.shape[1]], x)
+    np.testing.assert_array_equal(xp[0, x.shape[1]:], 0.0)
+    np.testing.assert_array_equal(xp[1:5, x.shape[1]:], y[:4])
+    np.testing.assert_array_equal(xp[5, x.shape[1]:], 0.0)  # the second episode starts afresh

@@ -107,6 +107,7 @@ def test_the_memory_follows_what_the_env_shows() -> None:
     hidden = gym.make(ROTATE, **{**ENV, "observe_previous_action": False}).unwrapped
     assert RotateExpert(hidden).memory == "own"
     assert RotateExpert(hidden, memory="observed").memory == "observed"
+    assert RotateExpert(hidden, memory="none").memory == "none"
     with pytest.raises(InputError, match="memory"):
-        RotateExpert(hidden, memory="none")
+        RotateExpert(hidden, memory="nothing")
     hidden.close()

@@ -66,6 +66,7 @@ is read off the previous action the env executed (:meth:`RotateExpert.previous_m
 switches, and for a release or a clamp whether its apex setpoint opens or closes the V), and
 the timers (``PATIENCE``, ``CLAMP_PATIENCE``) are off: a label is then a function of the pose,
 the joint velocities, the goal and the previous action, all of which such a policy observes.
+``"none"`` (a diagnostic: how much the moves need a memory) decides from the pose alone.
 """
 
 from __future__ import annotations
@@ -162,8 +163,9 @@ class RotateExpert:
             raise InputError("env", f"the rotate expert needs action_space '6+2+2', "
                                     f"'6+2+2-relative' or '6+2+2-mixed', not "
                                     f"{unwrapped.config.action_space!r}")
-        if memory not in ("auto", "own", "observed"):
-            raise InputError("memory", f"one of 'auto', 'own', 'observed', not {memory!r}")
+        if memory not in ("auto", "own", "observed", "none"):
+            raise InputError("memory", f"one of 'auto', 'own', 'observed', 'none', not "
+                                       f"{memory!r}")
         self.env = unwrapped
         self.cfg = config or ScriptedConfig()
         #: ``own``: the move the expert was in, and when it began; ``observed``: the move the
@@ -306,8 +308,8 @@ class RotateExpert:
         if self._phase is None:
             raise RuntimeError("RotateExpert.reset() after env.reset() first")
         now = float(self.env.world.data.time)
-        if self.memory == "observed":
-            self._phase = self.previous_move()
+        if self.memory in ("observed", "none"):
+            self._phase = self.previous_move() if self.memory == "observed" else None
             self._forced = False
             self._phase = self._decide()
             return self._phase
