@@ -55,12 +55,14 @@ RECIPES: dict[str, dict[str, Any]] = {
                     "overrides": dict(_FINE_TUNE)},
     # the per-step expert's episodes (``--expert``: the labeller of the DAgger rounds that
     # follow) with every joint a servo; the map's view of the bend; the previous action
-    # hidden; a narrow noise (std 0.1, no entropy bonus: with std 0.37 PPO improved the noisy
-    # policy while its mean action got worse); a state MLP as enter-turn's. (Until the DAgger
+    # hidden; both V's clamp margins (whether the task counts each clamped: the expert's pull
+    # starts on it); a narrow noise (std 0.1, no entropy bonus: with std 0.37 PPO improved the
+    # noisy policy while its mean action got worse); a state MLP as enter-turn's. (Until the DAgger
     # back-turn, the shipped one was cloned from the operator into the thesis's CNN and
     # fine-tuned by PPO.)
     "back-turn": {"env": {"randomize": True, "action_space": "12-signed", "forced_clamp": False,
-                          "map_state": True, "observe_previous_action": False},
+                          "map_state": True, "observe_previous_action": False,
+                          "observe_clamp": True},
                   "demos": 100, "expert": True,
                   "overrides": {**_FINE_TUNE, "policy.model": "state-mlp",
                                 "policy.mlp_hidden": [256, 256], "bc.epochs": 60,
@@ -243,8 +245,10 @@ def _operator_part(manifest: dict[str, Any]) -> dict[str, Any]:
 
 def cmd_select(agent: str, args: argparse.Namespace) -> dict[str, Any]:
     out = run_dir(agent, args)
-    rows = []
     given = [(0, Path(m)) for m in args.candidates or []]
+    if given:  # a folder of its own for the selection (the run's checkpoints are in one)
+        out.mkdir(parents=True, exist_ok=True)
+    rows = []
     for steps, model in given or candidates(out):
         ev = _eval(agent, model, args.episodes, SELECT_SEED, True, args.workers)
         rows.append({"timesteps": steps, "model": str(model),

@@ -27,6 +27,11 @@ def test_demos_clone_select_ship_card(tmp_path: Path) -> None:
     assert out["timesteps"] == 0
     out = _run("back-turn", "select", "--episodes", "1", *common)
     assert out["best"]["timesteps"] == 0 and len(out["rows"]) == 1
+    # candidates judged into a folder that does not exist yet: it is made for the selection
+    chosen = tmp_path / "chosen"
+    out = _run("back-turn", "select", "--episodes", "1", *common, "--run", str(chosen),
+               "--candidates", str(run / "model.zip"))
+    assert json.loads((chosen / "selection.json").read_text())["rows"] == out["rows"]
     out = _run("back-turn", "ship", "--episodes", "1", "--ship-dir", str(ship), *common)
     assert out["episodes"] == 1 and (ship / "model.zip").exists()
     card = json.loads((ship / "card.json").read_text())
