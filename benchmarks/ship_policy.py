@@ -83,11 +83,13 @@ RECIPES: dict[str, dict[str, Any]] = {
     # wheel 4 backward); the start rolled as the rotate option leaves it; the map's view of the
     # turn; the previous action hidden against cloning's copycat shortcut; the per-step
     # expert's episodes (its front clamp ends when the front V counts as clamped, which the
-    # pose shows; until 2026-12-22 the operator's, whose clamp ends by time); the narrow noise
-    # of back-turn; a state MLP (the map state says where the robot is in the turn)
+    # pose shows; until 2026-12-22 the operator's, whose clamp ends by time); both V's clamp
+    # margins (the clamp the expert waits for); the narrow noise of back-turn; a state MLP
+    # (the map state says where the robot is in the turn)
     "enter-turn": {"env": {"randomize": True, "action_space": "12-signed", "forced_clamp": False,
                            "tee_orientation": "random", "start_roll": "aligned",
-                           "map_state": True, "observe_previous_action": False},
+                           "map_state": True, "observe_previous_action": False,
+                           "observe_clamp": True},
                    "demos": 100, "expert": True,
                    "overrides": {**_FINE_TUNE, "policy.model": "state-mlp",
                                  "policy.mlp_hidden": [256, 256], "bc.epochs": 60,
