@@ -114,6 +114,22 @@ def test_goal_policy_with_obs_norm_agrees(tmp_path: Path) -> None:
     assert np.abs(got - unnormalised).max() > 1e-3  # the statistics are in the graph
 
 
+def test_a_state_mlp_policy_runs_without_an_image(tmp_path: Path) -> None:
+    """A state MLP ignores the camera, so its graph has no image input; it still runs, and
+    agrees with torch (the shipped turns are state MLPs)."""
+    run = _fresh_run(tmp_path / "run", "back-turn", "state-mlp", obs_norm=False)
+    export_onnx("back-turn", tmp_path / "bt.onnx", policy=run)
+    runner = OnnxPolicy(tmp_path / "bt.onnx")
+    assert "image" not in runner.inputs and "state" in runner.inputs
+    model = load_model(*resolve_policy("back-turn", run))
+    env = gym.make(task("back-turn").env_id, **SHORT)
+    seen = _record(env, model, 6, eval_seed(1, 0))
+    env.close()
+    want, _ = model.predict(_batch(seen), deterministic=True)
+    for obs, row in zip(seen, want):
+        assert np.abs(runner.act(obs) - row).max() <= TOL
+
+
 def test_recurrent_policy_carries_its_state(tmp_path: Path) -> None:
     run = _fresh_run(tmp_path / "run", "enter-turn", "lstm", obs_norm=False)
     info = export_onnx("enter-turn", tmp_path / "lstm.onnx", policy=run)

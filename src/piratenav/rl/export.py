@@ -241,7 +241,8 @@ class OnnxPolicy:
                                         f"config") from None
         self.inputs = {i.name: i for i in self.session.get_inputs()}
         self.keys = [k for k in OBS_KEYS if k in self.inputs]
-        if "image" not in self.inputs or "state" not in self.inputs:
+        # a state MLP's graph has no image input (the exporter drops inputs a graph ignores)
+        if "state" not in self.inputs:
             raise InputError(field, f"{self.path}: not a piratenav policy (inputs "
                                     f"{', '.join(self.inputs)})")
         self.recurrent = "lstm_h" in self.inputs
