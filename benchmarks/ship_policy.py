@@ -55,9 +55,10 @@ RECIPES: dict[str, dict[str, Any]] = {
                     "overrides": dict(_FINE_TUNE)},
     # the per-step expert's episodes (``--expert``: the labeller of the DAgger rounds that
     # follow) with every joint a servo; the map's view of the bend; the previous action
-    # hidden; both V's clamp margins (whether the task counts each clamped: the expert's pull
-    # starts on it); a narrow noise (std 0.1, no entropy bonus: with std 0.37 PPO improved the
-    # noisy policy while its mean action got worse); a state MLP as enter-turn's. (Until the DAgger
+    # hidden; both V's clamp margins (whether the task counts each clamped: the clones without
+    # them pulled with neither V clamped); a narrow noise (std 0.1, no entropy bonus: with std
+    # 0.37 PPO improved the noisy policy while its mean action got worse); a state MLP as
+    # enter-turn's. (Until the DAgger
     # back-turn, the shipped one was cloned from the operator into the thesis's CNN and
     # fine-tuned by PPO.)
     "back-turn": {"env": {"randomize": True, "action_space": "12-signed", "forced_clamp": False,
