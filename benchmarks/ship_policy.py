@@ -58,9 +58,8 @@ RECIPES: dict[str, dict[str, Any]] = {
     # hidden; both V's clamp margins (whether the task counts each clamped: the clones without
     # them pulled with neither V clamped); a narrow noise (std 0.1, no entropy bonus: with std
     # 0.37 PPO improved the noisy policy while its mean action got worse); a state MLP as
-    # enter-turn's. (Until the DAgger
-    # back-turn, the shipped one was cloned from the operator into the thesis's CNN and
-    # fine-tuned by PPO.)
+    # enter-turn's. (Until the DAgger back-turn, the shipped one was cloned from the operator
+    # into the thesis's CNN and fine-tuned by PPO.)
     "back-turn": {"env": {"randomize": True, "action_space": "12-signed", "forced_clamp": False,
                           "map_state": True, "observe_previous_action": False,
                           "observe_clamp": True},
