@@ -137,6 +137,20 @@ class ActionMap:
         the other rules)."""
         return world.data.qpos[world.wheel_qpos].copy() if self.wheel_rule == "brake" else None
 
+    def servo_target(self, joint: str, value: float, q: np.ndarray | None,
+                     ranges: np.ndarray) -> float:
+        """The setpoint (rad) that action component ``value`` commands to servo ``joint``:
+        ``value · range``, or with :attr:`relative_range` (but for :attr:`absolute_joints`)
+        ``q + value · relative_range`` from the joint angles ``q``."""
+        i = N.JOINT_INDEX[joint]
+        if q is None or not self.relative_range or joint in self.absolute_joints:
+            return value * float(ranges[i])
+        return float(q[i]) + value * self.relative_range
+
+    def component(self, joint: str) -> int:
+        """The index of servo ``joint``'s setpoint in an action."""
+        return self.servo_joints.index(joint) + (self.clamp_joint is not None)
+
     def ctrl(self, action: np.ndarray, world: World, hold: np.ndarray | None = None
              ) -> np.ndarray:
         """The 14 ``ctrl`` values for ``action`` (clipped to [−1, 1]); joints the action does not
@@ -157,9 +171,7 @@ class ActionMap:
         ranges = joint_ranges(robot)
         q = world.joint_angles() if self.relative_range else None
         for j in self.servo_joints:
-            i = N.JOINT_INDEX[j]
-            absolute = q is None or j in self.absolute_joints
-            ctrl[i] = a[k] * ranges[i] if absolute else q[i] + a[k] * self.relative_range
+            ctrl[N.JOINT_INDEX[j]] = self.servo_target(j, float(a[k]), q, ranges)
             k += 1
         for j in self.switched_apexes:
             velocity = bool(a[k] >= 0.0)

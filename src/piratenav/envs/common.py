@@ -205,7 +205,7 @@ class MapStateTask:
     def extra_state_fields(self) -> list[StateField]:
         task: Any = self  # a Task subclass: its config, the base's fields
         extra = MAP_STATE_FIELDS if task.config.map_state else []
-        if getattr(task.config, "observe_clamp", False):
+        if task.config.observe_clamp:
             extra = extra + CLAMP_MARGIN_FIELDS
         return super().extra_state_fields() + list(extra)  # type: ignore[misc]
 
@@ -218,7 +218,7 @@ class MapStateTask:
             points = np.vstack([task.rear()[None], reading.wheel_positions, front[None]])
             out.append(map_state(junction_centre, axis_in, axis_out, reading.module_quats[-1],
                                  points, front))
-        if getattr(task.config, "observe_clamp", False):
+        if task.config.observe_clamp:
             out.append(clamp_margins(task.world, reading, task.config.clamp_tolerance))
         return out
 

@@ -261,10 +261,9 @@ class RotateExpert:
             return moves[0]
         half = moves[0].split()[0]
         apex = 0 if half == "back" else 4
-        q = self._q()
-        ranges = joint_ranges(self.env.world.robot)
-        relative = amap.relative_range and N.JOINTS[apex] not in amap.absolute_joints
-        target = q[apex] + a[apex] * amap.relative_range if relative else a[apex] * ranges[apex]
+        joint, q = N.JOINTS[apex], self._q()
+        target = amap.servo_target(joint, float(a[amap.component(joint)]), q,
+                                   joint_ranges(self.env.world.robot))
         # the V closes as its apex grows (_opening)
         return f"{half} clamp" if target > q[apex] else f"{half} release"
 
