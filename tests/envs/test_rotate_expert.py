@@ -111,3 +111,53 @@ def test_the_memory_follows_what_the_env_shows() -> None:
     with pytest.raises(InputError, match="memory"):
         RotateExpert(hidden, memory="nothing")
     hidden.close()
+
+
+def test_the_moves_space_runs_the_chosen_move_with_the_experts_primitives() -> None:
+    """``moves``: nine scores; the largest one's move acts with the setpoints the expert
+    commands for it in ``6+2+2-mixed``. The expert's labels are +1 on its move, −1 elsewhere,
+    and an episode of them rolls to the goal with the same ``ctrl`` at every step as the
+    mixed-space expert's own actions."""
+    from piratenav.envs.rotate_expert import MOVES
+
+    moves = gym.make(ROTATE, **{**ENV, "action_space": "moves",
+                                "observe_previous_action": True}).unwrapped
+    assert moves.action_space.shape == (len(MOVES),)
+    state = moves.observation_space["state"].shape[0]
+    mixed = gym.make(ROTATE, **{**ENV, "action_space": "6+2+2-mixed",
+                                "observe_previous_action": True}).unwrapped
+    assert state == mixed.observation_space["state"].shape[0] - 10 + len(MOVES)
+    expert = RotateExpert(moves)
+    moves.reset(seed=0)
+    expert.reset()
+    info: dict = {}
+    for _ in range(moves.config.max_steps):
+        label = expert.action()
+        phase = expert.phase()
+        assert sorted(label.tolist()) == [-1.0] * (len(MOVES) - 1) + [1.0]
+        assert MOVES[int(np.argmax(label))] == phase
+        primitive = expert.move_action(phase)
+        ctrl = moves.task.action_map.ctrl(primitive, moves.world, moves.task.wheel_hold.copy())
+        _, _, terminated, truncated, info = moves.step(label)
+        np.testing.assert_allclose(moves.world.data.ctrl, ctrl)
+        assert expert.previous_move() == phase
+        if terminated or truncated:
+            break
+    assert info["success"], info
+    moves.close()
+    mixed.close()
+
+
+def test_a_moves_action_is_its_largest_score() -> None:
+    """Noise on the scores that keeps the largest one where it is acts as the clean label."""
+    env = gym.make(ROTATE, **{**ENV, "action_space": "moves"}).unwrapped
+    env.reset(seed=1)
+    expert = RotateExpert(env)
+    expert.reset()
+    label = expert.action()
+    noisy = label * 0.3 + np.random.default_rng(0).normal(0.0, 0.05, label.shape)
+    env.task.apply(noisy.astype(np.float32))
+    ctrl_noisy = env.world.data.ctrl.copy()
+    env.task.apply(label)
+    np.testing.assert_allclose(env.world.data.ctrl, ctrl_noisy)
+    env.close()

@@ -154,3 +154,14 @@ def test_load_demos_errors(tmp_path: Path) -> None:
     with pytest.raises(InputError, match="holds rotate demonstrations"):
         load_demos(tmp_path, "clamp-drive")
     assert eval_seed(0, 0) != demo_seed(0, 0)
+
+
+def test_operator_demos_in_the_rotate_moves_space_are_refused(tmp_path: Path, capsys) -> None:
+    """The operator's roll runs its own timeline, not the nine moves: only the per-step expert
+    can label ``moves``; the refusal is one line and writes nothing."""
+    out = tmp_path / "demos"
+    assert main(["demos", "rotate", "--episodes", "1", "--out", str(out),
+                 "--set", "env.action_space=moves"]) == 2
+    err = capsys.readouterr().err
+    assert "--expert" in err and "moves" in err and "Traceback" not in err
+    assert not out.exists()

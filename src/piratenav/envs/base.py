@@ -161,7 +161,7 @@ class Task(ABC, Generic[CfgT, GoalT]):
     def __init__(self, config: CfgT) -> None:
         self.config = config
         self.action_map = self.make_action_map()
-        self.action_space = self.action_map.space()
+        self.action_space = self.make_action_space()
         spaces_ = {"image": spaces.Box(0, 255, IMAGE_SHAPE, dtype=np.uint8),
                    "state": box_of(self.state_fields())}
         if self.goal_fields():
@@ -182,9 +182,14 @@ class Task(ABC, Generic[CfgT, GoalT]):
     @abstractmethod
     def make_action_map(self) -> ActionMap: ...
 
+    def make_action_space(self) -> spaces.Box:
+        """The policy's action space: the action map's (a task whose actions choose among
+        primitives, which then act through the map, declares its own)."""
+        return self.action_map.space()
+
     def state_fields(self) -> list[StateField]:
         """Fields of ``state``, in order (the documented table)."""
-        return joint_fields(self.action_map.size) + self.extra_state_fields()
+        return joint_fields(int(self.action_space.shape[0])) + self.extra_state_fields()
 
     def extra_state_fields(self) -> list[StateField]:
         return []

@@ -22,7 +22,12 @@ or both halves' with ``success_halves="both"``. Actions (§4.2): ``6`` joint set
 (forced clamp or servo) and a wheels-free action per half (free or braked); or
 ``6+2+2-relative``, the same with setpoints relative to the joint angles, or ``6+2+2-mixed``,
 relative but for the two apexes (absolute, so a clamp presses by the servo's error); see
-:mod:`piratenav.envs.actions`.
+:mod:`piratenav.envs.actions`. Or ``moves``: nine scores, one per move of §4.2's swap
+(:data:`~piratenav.envs.rotate_expert.MOVES`: centre, each half's release, turn and clamp,
+uncentre, hold); the move with the largest score acts for the step, its ``6+2+2-mixed``
+setpoints and switches computed from the pose (the per-step expert's primitives,
+:meth:`~piratenav.envs.rotate_expert.RotateExpert.move_action`), so a policy learns when to do
+which move and the primitives how.
 """
 
 from __future__ import annotations
@@ -32,12 +37,14 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+from gymnasium import spaces
 from pydantic import Field
 
 from piratenav.envs import rewards
 from piratenav.envs.actions import ActionMap, rotate_action_map
 from piratenav.envs.base import Episode, Evaluation, PirateEnv, StateField, Task
 from piratenav.envs.config import EnvConfig
+from piratenav.envs.rotate_expert import MOVES, RotateExpert
 from piratenav.envs.back_turn import exit_port
 from piratenav.envs.common import HeldSuccess, bend_spec, clamped_halves, scenario_bend
 from piratenav.envs.scenarios import NetworkSpec, StraightStart, bend_configuration, turn_roll
@@ -51,6 +58,10 @@ from piratenav.validation import Probability
 #: Bound of the joint-velocity observation (rad/s); values are clipped.
 JOINT_SPEED_BOUND = 10.0
 
+#: The map a ``moves`` action's primitive writes its setpoints through: relative bends and
+#: roll, absolute apexes (a clamp presses by the servo's error to an overbent apex).
+MOVES_EXECUTE_IN = "6+2+2-mixed"
+
 #: The start: the roll joint at this arclength (m) of element 2 (0.4 m from the start port).
 START_S = 0.1
 
@@ -58,7 +69,8 @@ START_S = 0.1
 class RotateConfig(EnvConfig):
     """Rotate options (defaults: §4.2, §5.3, §6.5)."""
 
-    action_space: Literal["6", "5+1", "6+2+2", "6+2+2-relative", "6+2+2-mixed"] = "5+1"
+    action_space: Literal["6", "5+1", "6+2+2", "6+2+2-relative", "6+2+2-mixed",
+                          "moves"] = "5+1"
     max_episode_seconds: float = Field(default=20.0, gt=0.0, le=3600.0)
     #: ``held``: the roll must stay within the tolerance, both V's clamped, this long (s).
     hold_seconds: float = Field(default=0.5, ge=0.0, le=10.0)
@@ -95,7 +107,32 @@ class RotateTask(Task[RotateConfig, RollGoal]):
     term_names = ("clamp", "angle")
 
     def make_action_map(self) -> ActionMap:
-        return rotate_action_map(self.config.action_space)
+        """The map that writes ``ctrl``; ``moves`` acts through ``6+2+2-mixed``."""
+        variant = self.config.action_space
+        return rotate_action_map(MOVES_EXECUTE_IN if variant == "moves" else variant)
+
+    def make_action_space(self) -> spaces.Box:
+        """``moves``: one score per move of :data:`~piratenav.envs.rotate_expert.MOVES`."""
+        if self.config.action_space == "moves":
+            return spaces.Box(-1.0, 1.0, shape=(len(MOVES),), dtype=np.float32)
+        return self.action_map.space()
+
+    def on_attach(self) -> None:
+        self.outcome = HeldSuccess()
+        self._mover = RotateExpert(self) if self.config.action_space == "moves" else None
+
+    def apply(self, action: np.ndarray) -> None:
+        """``moves``: the move with the largest score acts, its setpoints and switches from the
+        pose now (:meth:`~piratenav.envs.rotate_expert.RotateExpert.move_action`); the other
+        spaces write the action itself."""
+        if self._mover is None:
+            super().apply(action)
+            return
+        a = np.asarray(action, dtype=np.float32).reshape(self.action_space.shape)
+        a = np.clip(np.nan_to_num(a, nan=0.0), -1.0, 1.0)
+        move = self._mover.move_action(MOVES[int(np.argmax(a))])
+        self._world.data.ctrl[:] = self.action_map.ctrl(move, self._world, self.wheel_hold)
+        self.previous_action = a
 
     def extra_state_fields(self) -> list[StateField]:
         fields = [
@@ -148,9 +185,6 @@ class RotateTask(Task[RotateConfig, RollGoal]):
         g = self.goal.roll
         return (abs(rewards.wrap_angle(reading.front.roll - g)),
                 abs(rewards.wrap_angle(self.back_roll(reading) - g)))
-
-    def on_attach(self) -> None:
-        self.outcome = HeldSuccess()
 
     def measures(self, reading: SensorReading) -> dict[str, float]:
         front, back = self.errors(reading)

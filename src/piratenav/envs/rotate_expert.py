@@ -72,6 +72,7 @@ the joint velocities, the goal and the previous action, all of which such a poli
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -83,7 +84,11 @@ from piratenav.errors import InputError
 from piratenav.pipes.route import roll_angle, wrap_angle
 from piratenav.robot import names as N
 
-__all__ = ["RotateExpert"]
+if TYPE_CHECKING:
+    from piratenav.envs.rotate import RotateTask
+    from piratenav.sim.world import World
+
+__all__ = ["EXPERT_SPACES", "MOVES", "RotateExpert"]
 
 #: Per move: (back apex forced, front apex forced, back wheels free, front wheels free).
 _MODES: dict[str, tuple[bool, bool, bool, bool]] = {
@@ -100,6 +105,12 @@ _MODES: dict[str, tuple[bool, bool, bool, bool]] = {
 
 _ROLL = N.ROLL_INDEX
 
+#: The moves, in the order of the ``moves`` action space's components.
+MOVES: tuple[str, ...] = tuple(_MODES)
+
+#: The Rotate-v0 action spaces the expert labels.
+EXPERT_SPACES = ("6+2+2", "6+2+2-relative", "6+2+2-mixed", "moves")
+
 
 class RotateExpert:
     """Labels of the scripted roll for the current state of a Rotate-v0 env with
@@ -107,7 +118,7 @@ class RotateExpert:
     :meth:`reset` after every ``env.reset``; :meth:`action` reads the world and changes nothing
     in it."""
 
-    PHASES = tuple(_MODES)
+    PHASES = MOVES
     #: Largest turn of one swap (rad); the operator's is 25°, but the centred posture puts the
     #: roll joint on the pipe axis, so a hovering half turns as far as asked.
     STEP = math.radians(90.0)
@@ -154,19 +165,21 @@ class RotateExpert:
 
     def __init__(self, env: object, config: ScriptedConfig | None = None,
                  memory: str = "auto") -> None:
-        from piratenav.envs.rotate import RotateEnv
+        from piratenav.envs.rotate import RotateEnv, RotateTask
 
         unwrapped = getattr(env, "unwrapped", env)
-        if not isinstance(unwrapped, RotateEnv):
+        if not isinstance(unwrapped, (RotateEnv, RotateTask)):
             raise InputError("env", f"the rotate expert labels Rotate-v0, not {type(unwrapped)}")
-        if unwrapped.config.action_space not in ("6+2+2", "6+2+2-relative", "6+2+2-mixed"):
-            raise InputError("env", f"the rotate expert needs action_space '6+2+2', "
-                                    f"'6+2+2-relative' or '6+2+2-mixed', not "
+        if unwrapped.config.action_space not in EXPERT_SPACES:
+            raise InputError("env", f"the rotate expert needs action_space one of "
+                                    f"{', '.join(repr(v) for v in EXPERT_SPACES)}, not "
                                     f"{unwrapped.config.action_space!r}")
         if memory not in ("auto", "own", "observed", "none"):
             raise InputError("memory", f"one of 'auto', 'own', 'observed', 'none', not "
                                        f"{memory!r}")
-        self.env = unwrapped
+        #: A Rotate-v0 env (its task read at every call) or an attached task (the task's own
+        #: move primitives, ``action_space="moves"``).
+        self._source = unwrapped
         self.cfg = config or ScriptedConfig()
         #: ``own``: the move the expert was in, and when it began; ``observed``: the move the
         #: env's previous action (the one executed, whoever chose it) was in, and no timers,
@@ -177,18 +190,35 @@ class RotateExpert:
         self.memory = memory
         self._phase: str | None = None
 
+    @property
+    def task(self) -> RotateTask:
+        """The Rotate-v0 task whose world, sensors and goal the expert reads."""
+        from piratenav.envs.rotate import RotateTask
+
+        source = self._source
+        return source if isinstance(source, RotateTask) else source.task  # type: ignore
+
+    @property
+    def world(self) -> World:
+        world = self.task.world
+        if world is None:
+            raise RuntimeError("the rotate task is not attached to a world")
+        return world
+
     # ---- the pose ---------------------------------------------------------------------------
     def rolls(self) -> tuple[float, float]:
         """(front, back) roll relative to the pipe (rad), as the task measures them."""
-        env = self.env
-        world = env.world
-        pose = env.sensors.pose()
+        world = self.world
+        sensors = self.task.sensors
+        assert sensors is not None
+        pose = sensors.pose()
         z = world.data.xmat[world.bodies[N.SECTIONS[2]]].reshape(3, 3)[:, 2]
         return pose.roll, roll_angle(pose.axis, z)
 
     def errors(self) -> tuple[float, float]:
         """(front, back): goal − roll, wrapped (rad)."""
-        goal = float(self.env.episode.goal.roll)
+        assert self.task.goal is not None
+        goal = float(self.task.goal.roll)
         front, back = self.rolls()
         return wrap_angle(goal - front), wrap_angle(goal - back)
 
@@ -201,17 +231,17 @@ class RotateExpert:
         return wrap_angle(back + delta), back
 
     def _e(self) -> float:
-        world = self.env.world
+        world = self.world
         middle = world.data.xpos[world.bodies[N.SECTIONS[3]]]
         d = pipe_diameter_at(world.network, middle)
         return d / 2.0 - world.robot.wheel_radius
 
     def _q(self) -> np.ndarray:
-        return self.env.world.joint_angles()
+        return self.world.joint_angles()
 
     def _clamped(self, half: str) -> bool:
         """The ``half``'s V has closed and stopped moving (or has tried for CLAMP_PATIENCE)."""
-        world = self.env.world
+        world = self.world
         joints = [0, 1] if half == "back" else [3, 4, 5]
         v = world.data.qvel[world.joint_dof][joints]
         waited = self.memory == "own" \
@@ -225,7 +255,7 @@ class RotateExpert:
     def _angles(self) -> tuple[float, float, float]:
         """(std, cen, tilt): the inner joints' angle in the standard clamp and in the centred
         posture, and the apex of a hovering V (rad)."""
-        ll, e = self.env.world.robot.link_length, self._e()
+        ll, e = self.world.robot.link_length, self._e()
         std = -math.asin(min(1.0, 2.0 * e / ll))
         cen = -math.asin(min(1.0, e / ll))
         return std, cen, -cen
@@ -251,8 +281,10 @@ class RotateExpert:
         """The move the env's previous action was in, read from its switches (``_MODES``) and,
         for a release or a clamp, from whether its apex setpoint opens or closes the V; None
         for a mode no move has (or the episode's first step)."""
-        a = np.asarray(self.env.task.previous_action, dtype=float)
-        amap = self.env.task.action_map
+        a = np.asarray(self.task.previous_action, dtype=float)
+        if self.task.config.action_space == "moves":
+            return MOVES[int(np.argmax(a))] if np.any(a) else None
+        amap = self.task.action_map
         modes = tuple(bool(a[k] > 0.0) for k in amap.switches)
         moves = [m for m, mode in _MODES.items() if mode == modes]
         if not np.any(a) or not moves:
@@ -263,7 +295,7 @@ class RotateExpert:
         apex = 0 if half == "back" else 4
         joint, q = N.JOINTS[apex], self._q()
         target = amap.servo_target(joint, float(a[amap.component(joint)]), q,
-                                   joint_ranges(self.env.world.robot))
+                                   joint_ranges(self.world.robot))
         # the V closes as its apex grows (_opening)
         return f"{half} clamp" if target > q[apex] else f"{half} release"
 
@@ -272,7 +304,7 @@ class RotateExpert:
         """Start from the pose of the env's new episode."""
         self._phase = None
         self._phase = self._decide()
-        self._since = float(self.env.world.data.time)
+        self._since = float(self.world.data.time)
         self._forced = False
 
     def _decide(self) -> str:
@@ -306,7 +338,7 @@ class RotateExpert:
         """The move the robot is in now (module doc), from the pose."""
         if self._phase is None:
             raise RuntimeError("RotateExpert.reset() after env.reset() first")
-        now = float(self.env.world.data.time)
+        now = float(self.world.data.time)
         if self.memory in ("observed", "none"):
             self._phase = self.previous_move() if self.memory == "observed" else None
             self._forced = False
@@ -327,9 +359,17 @@ class RotateExpert:
 
     # ---- the action --------------------------------------------------------------------------
     def action(self) -> np.ndarray:
-        """The normalised action the scripted roll commands now (clipped to [−1, 1])."""
+        """The normalised action the scripted roll commands now (clipped to [−1, 1]); in the
+        ``moves`` space, +1 for the move the robot is in and −1 for the others."""
         phase = self.phase()
-        robot = self.env.world.robot
+        if self.task.config.action_space == "moves":
+            return np.where(np.asarray(MOVES) == phase, 1.0, -1.0).astype(np.float32)
+        return self.move_action(phase)
+
+    def move_action(self, phase: str) -> np.ndarray:
+        """The normalised action (in the task's executing map: ``6+2+2-mixed`` for ``moves``)
+        of move ``phase`` from the pose now: its setpoints and switches (module doc)."""
+        robot = self.world.robot
         e = self._e()
         ob = robot.clamp_overbend
         q = self._q()
@@ -374,7 +414,7 @@ class RotateExpert:
                 targets[k] += self.HOLD_GAIN * (targets[k] - q[k])
         back_f, front_f, back_free, front_free = _MODES[phase]
         # binary switches (the map forces its own clamp speed) or the speed as the switch
-        binary = bool(self.env.task.action_map.switch_clamp_speed)
+        binary = bool(self.task.action_map.switch_clamp_speed)
         speed = 1.0 if binary else self.cfg.clamp_speed / robot.clamp_max_speed
         switches = [speed if back_f else -1.0, speed if front_f else -1.0,
                     1.0 if back_free else -1.0, 1.0 if front_free else -1.0]
@@ -390,7 +430,7 @@ class RotateExpert:
         step = self.RELEASE_RATE * self.LEAD
         apex = 0 if half == "back" else 4
         fit = dict(clamp)
-        fit[apex] -= self.env.world.robot.clamp_overbend
+        fit[apex] -= self.world.robot.clamp_overbend
         if phase.endswith("turn"):
             goal = 1.0
         elif phase.endswith("release"):
@@ -406,8 +446,8 @@ class RotateExpert:
             targets[_ROLL] = q[_ROLL] + turn
 
     def _normalised(self, targets: np.ndarray, switches: list[float]) -> np.ndarray:
-        amap = self.env.task.action_map
-        absolute = np.asarray(targets) / joint_ranges(self.env.world.robot)
+        amap = self.task.action_map
+        absolute = np.asarray(targets) / joint_ranges(self.world.robot)
         if amap.relative_range:
             setpoints = (np.asarray(targets) - self._q()) / amap.relative_range
             for j in amap.absolute_joints:

@@ -400,6 +400,10 @@ def record_demos(agent: str, episodes: int, out: str | Path, seed: int = 0,
         raise InputError("--expert", f"records the per-step expert of "
                                      f"{' or '.join(EXPERT_AGENTS)}, without noise or "
                                      f"--dagger-policy (got {agent})")
+    if config.env.get("action_space") == "moves" and not expert and dagger_policy is None:
+        raise InputError("--expert", "env.action_space=moves has no operator actions to record "
+                                     "(the operator runs its own timeline, not the moves): "
+                                     "record the per-step expert's with --expert")
     model = _dagger_model(agent, dagger_policy, beta, aggregate)
     rows: list[dict[str, Any]] = []
     earlier: dict[str, Any] | None = None
