@@ -188,3 +188,27 @@ def test_the_front_clamp_ends_when_the_front_v_counts_as_clamped() -> None:
     assert timed.clamp_until == "time"
     with pytest.raises(InputError, match="clamp_until"):
         EnterTurnExpert(env, clamp_until="never")
+
+
+def test_an_entered_back_turn_starts_where_the_enter_turn_expert_succeeded() -> None:
+    """``start="entered"``: the reset drives the robot into the bend with the per-step
+    enter-turn expert until EnterTurn's success (the front V clamped in the exit outlet), and
+    the back-turn episode (steps 0, its own reward) begins there; the back-turn expert takes it
+    out."""
+    from piratenav.envs.common import clamped_halves
+
+    env = gym.make(BACK, p_tee=0.0, start="entered", **BACK_ENV).unwrapped
+    obs, info = env.reset(seed=3)
+    assert info["steps"] == 0 and info["sim_time"] > 1.0  # the enter half ran in the reset
+    assert env.observation_space.contains(obs)
+    reading = env.sensors.read(with_image=False)
+    assert clamped_halves(env.world, reading, env.config.clamp_tolerance)[1]  # the front V
+    goal = env.episode.goal
+    # the front tip is in the exit outlet, the rear tip still before it
+    assert float(np.dot(env.task.front() - goal.point, goal.axis)) > 0.0
+    assert env.task.remaining() > 0.0
+    info, phases = run_back_expert(env, seed=3)
+    assert info["success"], info
+    again, _ = env.reset(seed=3)  # a seed gives one episode
+    np.testing.assert_array_equal(again["state"], obs["state"])
+    env.close()

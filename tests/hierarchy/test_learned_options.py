@@ -244,3 +244,47 @@ def test_a_shipped_policy_whose_card_says_not_in_hierarchy_stays_scripted(
     assert "enter-turn policy does not beat the scripted move" in reg.why["turn"]
     given = build_registry(policies={"enter-turn": policies["enter-turn"]})
     assert isinstance(given["turn"], LearnedTurn)  # a path given: used
+
+
+def test_the_back_half_labeller_records_the_learned_half_with_the_experts_labels(
+        policies: dict[str, Path | None], tmp_path: Path) -> None:
+    """DAgger in the hierarchy (piratenav.rl.hierarchy_dagger): an observer sees every step of
+    the learned back half; each observation gets the per-step back-turn expert's label on the
+    hierarchy's route, beside the action the learner executed and the task's reward."""
+    from piratenav.envs.expert import BackTurnExpert
+    from piratenav.rl.config import make_config
+    from piratenav.rl.hierarchy_dagger import BackHalfLabeller
+    from piratenav.rl.train import train
+
+    # the expert's action space: every joint a servo (the shipped back-turn's recipe)
+    back = train(make_config("back-turn", {"env.randomize": True, "env.forced_clamp": False,
+                                           "env.action_space": "12-signed",
+                                           "train.timesteps": 0, "train.n_envs": 1,
+                                           "ppo.n_steps": 64, "ppo.batch_size": 32}),
+                 tmp_path / "back-turn", progress=False).run_dir
+    registry = build_registry(policies={**policies, "back-turn": back})
+    registry["turn"].stall_time = 2.0  # type: ignore[attr-defined]
+
+    ctx, route = _ctx("tee-horizontal")
+    labeller = BackHalfLabeller()
+    ctx.observer = labeller
+    bend, ctl = route.bends[0], ctx.ctl
+    situation = Situation("turn", route.line.length - ctl.cfg.end_margin, 0.0, bend,
+                          subgoal_of(ctl.world.network, bend))
+    ctl.begin()
+    ctl.drive_to(bend.s_entry - ctl.cfg.roll_clearance)
+    ctl.roll_for(bend)
+    assert ScriptedTurn().enter(ctx, situation).ok  # scripted: nothing recorded
+    assert labeller.episodes == []
+    turn = registry["turn"]
+    outcome = turn.back(ctx, situation)  # type: ignore[attr-defined]
+    (rec,) = labeller.episodes
+    every = round(turn.leaving.task.config.control_dt / ctl.cfg.control_dt)  # type: ignore
+    assert len(rec.obs) == len(rec.actions) == len(rec.executed) == len(rec.rewards) \
+        == outcome.steps // every
+    assert rec.success == outcome.ok and rec.ended_by == outcome.reason
+    assert all(np.all(np.abs(a) <= 1.0) for a in rec.actions)
+    assert not np.allclose(np.stack(rec.actions), np.stack(rec.executed))  # untrained learner
+    assert rec.obs[0]["state"].shape == turn.leaving.task.observation_space["state"].shape
+    assert isinstance(labeller._expert, BackTurnExpert)
+    assert labeller._expert.bend.element == bend.element

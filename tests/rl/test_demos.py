@@ -165,3 +165,20 @@ def test_operator_demos_in_the_rotate_moves_space_are_refused(tmp_path: Path, ca
     err = capsys.readouterr().err
     assert "--expert" in err and "moves" in err and "Traceback" not in err
     assert not out.exists()
+
+
+def test_an_aggregate_recorded_before_a_new_env_option_still_matches() -> None:
+    """A recording made before an env option existed matches a config that leaves the new
+    option at its default, and no other: a recorded value that differs, or the new option set
+    otherwise, is another env."""
+    from piratenav.rl.config import env_config_dict, make_config
+    from piratenav.rl.demos import same_env_config
+
+    config = make_config("back-turn", {"env.randomize": True})
+    recorded = json.loads(json.dumps(env_config_dict(config)))
+    assert same_env_config(recorded, config)
+    older = {k: v for k, v in recorded.items() if k != "start"}
+    assert same_env_config(older, config)
+    assert not same_env_config(older, make_config("back-turn", {"env.start": "entered"}))
+    assert not same_env_config({**recorded, "randomize": False}, config)
+    assert not same_env_config({**recorded, "no_such_option": 1}, config)

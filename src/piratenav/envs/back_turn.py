@@ -17,6 +17,15 @@ eq. 4.1's clamping term): ``progress`` = 1000·(D_{t−1} − D_t) with D the re
 that point along the exit axis, ``clamp`` = −‖p0 − p2‖⁴, ``end`` = +5000 on success.
 ``forced_clamp`` switches §6.3's forced clamping (the clamp joint velocity-driven) on or off.
 
+Start (``start``): ``path`` (above, §5.3.1), or ``entered``: the state the top level hands the
+back half over in. The robot starts in the lead-in (at least
+:data:`ENTERED_LEAD_IN` straights), rolled for the turn within ±``roll_noise`` (EnterTurn-v0's
+aligned start), and the per-step enter-turn expert
+(:class:`~piratenav.envs.expert.EnterTurnExpert`) drives it into the bend until EnterTurn's own
+success: the front V clamped in the exit outlet and held. The back-turn episode (its steps,
+reward, time limit) begins there. An enter half that fails (rarely: the expert's own misses)
+is drawn again from the env's generator, so a seed still gives one episode.
+
 Map state (``map_state``, beyond the thesis, as EnterTurn-v0's): the 25 values of
 :data:`~piratenav.envs.common.MAP_STATE_FIELDS` for the bend being left — the junction
 centre relative to the front tip, the incoming axis and the exit axis in the front section's
@@ -27,7 +36,9 @@ knows it.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import Field, model_validator
@@ -46,10 +57,12 @@ from piratenav.envs.scenarios import (
     BendKind,
     NetworkSpec,
     PathStart,
+    StraightStart,
     bend_configuration,
     junction,
     travel_in,
     turn_path,
+    turn_roll,
 )
 from piratenav.pipes.elements import TeeOrientation
 from piratenav.pipes.goals import outlets
@@ -58,6 +71,13 @@ from piratenav.validation import Probability
 
 #: Straights on the exit outlet: the whole robot (~0.54 m) plus margins fits past the bend.
 EXIT_LEAD_OUT = 5
+
+#: ``start="entered"``: at least this many lead-in straights (EnterTurn-v0's least), so the
+#: whole robot starts before the bend.
+ENTERED_LEAD_IN = 4
+
+#: ``start="entered"``: draws of the enter half before the reset gives up.
+ENTERED_TRIES = 10
 
 
 class BackTurnConfig(DriveConfig):
@@ -78,6 +98,11 @@ class BackTurnConfig(DriveConfig):
     #: Append both V's clamp margins (:data:`~piratenav.envs.common.CLAMP_MARGIN_FIELDS`) to
     #: ``state``: how far each is from counting as clamped, as the task measures it.
     observe_clamp: bool = False
+    #: ``path``: bent along the turn (§5.3.1); ``entered``: after the enter-turn expert's
+    #: success (module doc).
+    start: Literal["path", "entered"] = "path"
+    #: ``entered``: the start roll's error about the turn's roll (rad, uniform ±).
+    roll_noise: float = Field(default=math.radians(4.0), ge=0.0, le=math.pi / 2)
 
     @model_validator(mode="after")
     def _check(self) -> BackTurnConfig:
@@ -156,7 +181,8 @@ class BackTurnEnv(PirateEnv[BackTurnConfig]):
                 return (1, EXIT_LEAD_OUT)  # longitudinal: straight on (port 1), branch (port 2)
             return (EXIT_LEAD_OUT, EXIT_LEAD_OUT)
 
-        return bend_spec(c, rng, c.lead_in, c.p_tee, c.p_transversal, lead_out)
+        lead_in = max(c.lead_in, ENTERED_LEAD_IN) if c.start == "entered" else c.lead_in
+        return bend_spec(c, rng, lead_in, c.p_tee, c.p_transversal, lead_out)
 
     def sample_episode(self, network: PipeNetwork, spec: NetworkSpec,
                        rng: np.random.Generator) -> Episode:
@@ -168,10 +194,57 @@ class BackTurnEnv(PirateEnv[BackTurnConfig]):
             port = ports[0] if spec.lead_out[0] > spec.lead_out[1] else ports[1]
         else:
             port = exit_port(network, bend, rng)
-        path = turn_path(network, bend, port)
-        tip = 0.5 * np.pi * path.radius + float(rng.uniform(*c.tip_past_arc))
-        start = PathStart(bend, port, tip, path.radius)
+        start: StraightStart | PathStart
+        if c.start == "entered":
+            error = float(rng.uniform(-c.roll_noise, c.roll_noise))
+            start = StraightStart(None, 0.0, turn_roll(network, bend, port) + error)
+        else:
+            path = turn_path(network, bend, port)
+            tip = 0.5 * np.pi * path.radius + float(rng.uniform(*c.tip_past_arc))
+            start = PathStart(bend, port, tip, path.radius)
         kind = network.elements[bend].kind
         return Episode(start, self.task.goal_for(network, bend, port),
                        {"bend": bend, "exit_port": port, "bend_kind": kind},
                        bend_configuration(network, bend, port))
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        obs, info = super().reset(seed=seed, options=options)
+        if self.config.start == "path":
+            return obs, info
+        for _ in range(ENTERED_TRIES):
+            if self._enter():
+                self.task.attach(self.world, self.sensors, self.episode.goal)
+                self._reading = self.sensors.read()
+                return self.task.observe(self._reading), self._info(None)
+            obs, info = super().reset(options=options)  # the next draw of the same stream
+        raise RuntimeError(f"the enter-turn expert failed {ENTERED_TRIES} draws in a row")
+
+    def _enter(self) -> bool:
+        """Drive the robot into the bend with the per-step enter-turn expert until EnterTurn's
+        success (module doc); whether it got there."""
+        from types import SimpleNamespace
+
+        from piratenav.envs.enter_turn import EnterTurnConfig, EnterTurnTask
+        from piratenav.envs.expert import EnterTurnExpert
+
+        c, world, sensors = self.config, self.world, self.sensors
+        config = EnterTurnConfig(action_space="12-signed", forced_clamp=False,
+                                 start_roll="aligned", clamp_tolerance=c.clamp_tolerance,
+                                 control_dt=c.control_dt)
+        task = EnterTurnTask(config)
+        goal = self.episode.goal
+        task.attach(world, sensors, task.goal_for(world.network, goal.bend, port=goal.port))
+        view = SimpleNamespace(world=world, sensors=sensors, config=config, task=task,
+                               episode=SimpleNamespace(goal=task.goal))
+        expert = EnterTurnExpert(view)
+        expert.reset()
+        for _ in range(config.max_steps):
+            task.apply(expert.action())
+            world.step(n=config.substeps)
+            ev = task.evaluate(sensors.read())
+            if ev.success:
+                return True
+            if ev.terminated:
+                return False
+        return False

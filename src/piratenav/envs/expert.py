@@ -68,7 +68,7 @@ class EnterTurnExpert:
 
     def __init__(self, env: object, config: ScriptedConfig | None = None,
                  clamp_until: str | None = None) -> None:
-        from piratenav.envs.enter_turn import EnterTurnEnv
+        from piratenav.envs.enter_turn import EnterTurnEnv, EnterTurnTask
 
         clamp_until = clamp_until or self.CLAMP_UNTIL
         if clamp_until not in ("time", "clamped"):
@@ -76,7 +76,10 @@ class EnterTurnExpert:
         self.clamp_until = clamp_until
 
         unwrapped = getattr(env, "unwrapped", env)
-        if not isinstance(unwrapped, EnterTurnEnv):
+        # an EnterTurn-v0 env, or a view of an EnterTurn task attached to another env's world
+        # (world, sensors, config, task, episode.goal: BackTurn-v0's ``start="entered"``)
+        if not isinstance(unwrapped, EnterTurnEnv) \
+                and not isinstance(getattr(unwrapped, "task", None), EnterTurnTask):
             raise InputError("env", f"the expert labels EnterTurn-v0, not {type(unwrapped)}")
         c = unwrapped.config
         if c.forced_clamp or c.curriculum != "none" or c.start_roll != "aligned":
@@ -238,10 +241,13 @@ class BackTurnExpert(EnterTurnExpert):
     CLIMB_COS = math.cos(math.radians(45.0))
 
     def __init__(self, env: object, config: ScriptedConfig | None = None) -> None:
-        from piratenav.envs.back_turn import BackTurnEnv
+        from piratenav.envs.back_turn import BackTurnEnv, BackTurnTask
 
         unwrapped = getattr(env, "unwrapped", env)
-        if not isinstance(unwrapped, BackTurnEnv):
+        # a BackTurn-v0 env, or a view of a BackTurn task attached to another world (world,
+        # sensors, config, task, episode.goal, and the route it is on: the hierarchy's back half)
+        if not isinstance(unwrapped, BackTurnEnv) \
+                and not isinstance(getattr(unwrapped, "task", None), BackTurnTask):
             raise InputError("env", f"the back-turn expert labels BackTurn-v0, not "
                                     f"{type(unwrapped)}")
         if unwrapped.config.forced_clamp:
@@ -252,7 +258,8 @@ class BackTurnExpert(EnterTurnExpert):
         self.ctl = None
 
     def reset(self) -> None:
-        """Plan the route out through the episode's exit port; clamp the front where it is."""
+        """Plan the route out through the episode's exit port (or take the view's ``route``);
+        clamp the front where it is."""
         from piratenav.envs.scenarios import direction_of
 
         env = self.env
@@ -260,10 +267,13 @@ class BackTurnExpert(EnterTurnExpert):
         goal = env.episode.goal
         if self._config is None:  # the pull at the robot's top wheel speed
             self.cfg = ScriptedConfig(pull_speed=env.world.robot.wheel_max_speed)
-        direction = direction_of(network.elements[goal.bend].ports[goal.port].dir)
-        order = plan_scripted_route(network, goal=direction)[0]
-        ctl = self.ctl = ScriptedController(env.world, route_line(network, order), self.cfg)
-        self.bend = ctl.route.bends[0]
+        route = getattr(env, "route", None)
+        if route is None:
+            direction = direction_of(network.elements[goal.bend].ports[goal.port].dir)
+            route = route_line(network, plan_scripted_route(network, goal=direction)[0])
+        ctl = self.ctl = ScriptedController(env.world, route, self.cfg)
+        self.bend = next((b for b in ctl.route.bends if b.element == goal.bend),
+                         ctl.route.bends[0])
         self.roll_target = float(ctl.q()[N.ROLL_INDEX])
         climb = float(np.asarray(goal.axis)[2]) > self.CLIMB_COS
         self._phase, self._since = (6 if climb else 3), float(env.world.data.time)

@@ -48,7 +48,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Literal
+from typing import TYPE_CHECKING, Any, Callable, Literal
 
 import numpy as np
 
@@ -59,10 +59,31 @@ from piratenav.pipes.route import Bend
 from piratenav.sim.sensors import SensorReading, Sensors
 from piratenav import tasks
 
+if TYPE_CHECKING:
+    from piratenav.envs.base import Evaluation
+
 Source = Literal["learned", "scripted"]
 _DRIVE, _ROTATE = tasks.task("clamp-drive"), tasks.task("rotate")
 #: The tasks whose policies a learned turn needs.
 _TURNS = (tasks.task("enter-turn").agent, tasks.task("back-turn").agent)
+
+
+class OptionObserver:
+    """What a watcher of the learned options sees (all no-ops here): each option's start with
+    its sub-policy and goal, every step's observation and action (before the action is
+    applied), the step's evaluation, and the outcome."""
+
+    def begin(self, ctx: OptionContext, sub: SubPolicy, goal: Any) -> None:
+        """A learned option starts acting through ``sub.task`` (attached) towards ``goal``."""
+
+    def step(self, sub: SubPolicy, obs: dict[str, np.ndarray], action: np.ndarray) -> None:
+        """``sub`` observed ``obs`` and chose ``action``; the world is still in that state."""
+
+    def evaluated(self, sub: SubPolicy, ev: Evaluation) -> None:
+        """The task's evaluation after the step."""
+
+    def end(self, sub: SubPolicy, outcome: Outcome) -> None:
+        """The option ended with ``outcome``."""
 
 
 @dataclass
@@ -73,6 +94,8 @@ class OptionContext:
     #: Noise of sampled actions (derived from the run's seed).
     rng: np.random.Generator
     sensors: Sensors | None = None
+    #: Watches every learned option's steps (DAgger in the hierarchy: label what it visits).
+    observer: OptionObserver | None = None
 
     @property
     def world(self) -> Any:
@@ -378,15 +401,30 @@ class LearnedOption(Option):
         every = max(1, int(round(task.config.control_dt / ctl.cfg.control_dt)))
         t0 = ctl.time
         reading = sensors.read()
+        observer = ctx.observer or OptionObserver()
+        observer.begin(ctx, sub, goal)
+        outcome = self._act(ctx, sub, observer, reading, success=success, progress=progress,
+                            timeout=timeout, done=done, every=every, t0=t0)
+        observer.end(sub, outcome)
+        return outcome
+
+    def _act(self, ctx: OptionContext, sub: SubPolicy, observer: OptionObserver,
+             reading: SensorReading, *, success: str, progress: Callable[[SensorReading], float],
+             timeout: float, done: Callable[[], bool], every: int, t0: float) -> Outcome:
+        ctl, task, sensors = ctx.ctl, sub.task, ctx.get_sensors()
         best, best_t = progress(reading), t0
         steps = 0
         while True:
-            task.apply(sub.act(task.observe(reading), ctx.rng))
+            obs = task.observe(reading)
+            action = sub.act(obs, ctx.rng)
+            observer.step(sub, obs, action)
+            task.apply(action)
             for _ in range(every):
                 ctx.monitor.step()
             steps += 1
             reading = sensors.read()
             ev = task.evaluate(reading)
+            observer.evaluated(sub, ev)
             if done() or ev.success:
                 return Outcome(True, success, steps * every)
             if ev.wrong_target:

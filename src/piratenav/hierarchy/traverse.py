@@ -56,6 +56,7 @@ from piratenav.hierarchy.options import (
     BackUp,
     Option,
     OptionContext,
+    OptionObserver,
     Outcome,
     Registry,
     Situation,
@@ -376,7 +377,8 @@ def run_hierarchy(network: PipeNetwork, *, target: int | None = None, seed: int 
                   config: ScriptedConfig | None = None, robot: RobotConfig | None = None,
                   start_roll: float | None = None, window: WindowConfig | None = None,
                   fallback: bool = True, retries: int = 2,
-                  roll_at_stop: bool = False) -> HierarchyResult:
+                  roll_at_stop: bool = False,
+                  observer: OptionObserver | None = None) -> HierarchyResult:
     """Traverse ``network`` from its start port to the far end of ``target`` (default: the last
     straight added, §5.2) with the top level over the options of ``registry`` (default
     :func:`~piratenav.hierarchy.options.build_registry`: the shipped policies where an adapter
@@ -387,7 +389,8 @@ def run_hierarchy(network: PipeNetwork, *, target: int | None = None, seed: int 
     ``max_sim_time`` defaults to 60 s plus 60 s per bend; ``on_frame(world)`` runs every
     ``frame_every`` control steps of 0.01 s. ``window``: simulate only the pipe near the
     robot (long networks; default: the whole network). ``fallback``, ``retries`` and
-    ``roll_at_stop``: see :class:`TopLevel`. A network with a pipe outside the robot's clamping range is refused
+    ``roll_at_stop``: see :class:`TopLevel`. ``observer`` watches the learned options' steps
+(:class:`~piratenav.hierarchy.options.OptionObserver`). A network with a pipe outside the robot's clamping range is refused
     before anything runs (:func:`~piratenav.robot.clamping.check_clamping_range`).
     """
     t_wall = time.perf_counter()
@@ -397,8 +400,8 @@ def run_hierarchy(network: PipeNetwork, *, target: int | None = None, seed: int 
     ctl, roll, rng = start_run(network, order, seed, start_roll, robot, config, max_sim_time,
                                on_frame, frame_every, window)
     noise = np.random.default_rng(int(rng.integers(2**63)))
-    top = TopLevel(OptionContext(ctl, noise), registry, fallback=fallback, retries=retries,
-                   roll_at_stop=roll_at_stop)
+    top = TopLevel(OptionContext(ctl, noise, observer=observer), registry, fallback=fallback,
+                   retries=retries, roll_at_stop=roll_at_stop)
     reason = top.run()
     return HierarchyResult(
         success=reason == "reached target", reason=reason, sim_time=ctl.time,

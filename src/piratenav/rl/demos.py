@@ -501,14 +501,26 @@ def _dagger_model(agent: str, policy: str | Path | None, beta: float,
     return PPO.load(str(policy), device="cpu")
 
 
+def same_env_config(recorded: dict[str, Any], config: Any) -> bool:
+    """Whether episodes recorded with env config ``recorded`` (a manifest's ``env_config``)
+    observe and act as ``config``'s env does: every recorded option has the same value, and an
+    option the recording predates is at its default (it was added since, with the behaviour
+    the recording had)."""
+    from piratenav.rl.config import env_config_dict, make_config
+
+    now = json.loads(json.dumps(env_config_dict(config)))
+    default = json.loads(json.dumps(env_config_dict(make_config(config.agent))))
+    return all(recorded[k] == v if k in recorded else v == default.get(k)
+               for k, v in now.items()) and set(recorded) <= set(now)
+
+
 def _copy_episodes(folder: str | Path, agent: str, config: Any, out: Path
                    ) -> tuple[dict[str, Any], list[dict[str, Any]]]:
     """Copy the episodes of ``folder`` into ``out`` (numbered from 0); its manifest and the
     copied rows."""
-    from piratenav.rl.config import env_config_dict
 
     manifest = _read_manifest(folder, agent, "--aggregate")
-    if manifest.get("env_config") != json.loads(json.dumps(env_config_dict(config))):
+    if not same_env_config(manifest.get("env_config") or {}, config):
         raise InputError("--aggregate", f"{folder} was recorded with other env options "
                                         f"({manifest.get('env')}); give the same --set")
     rows = []
