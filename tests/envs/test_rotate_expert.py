@@ -161,3 +161,25 @@ def test_a_moves_action_is_its_largest_score() -> None:
     env.task.apply(label)
     np.testing.assert_allclose(env.world.data.ctrl, ctrl_noisy)
     env.close()
+
+
+def test_the_move_state_observation_is_what_the_expert_decides_on() -> None:
+    """``observe_move_state``: the state ends with both halves' swap turns, both V's
+    openings and the centredness, as the expert computes them; only in the moves' spaces."""
+    from piratenav.envs.base import field_slice
+
+    env = gym.make(ROTATE, **{**ENV, "action_space": "moves",
+                              "observe_move_state": True}).unwrapped
+    obs, _ = env.reset(seed=2)
+    expert = RotateExpert(env)
+    expert.reset()
+    fields = env.task.state_fields()
+    tail = np.concatenate([obs["state"][field_slice(fields, name)]
+                           for name in ("swap_turns", "openings", "centredness")])
+    np.testing.assert_allclose(tail, expert.move_state(), atol=1e-6)
+    assert 0.0 <= tail[4] <= 1.0
+    obs, *_ = env.step(expert.action())
+    np.testing.assert_allclose(obs["state"][-5:], expert.move_state(), atol=1e-6)
+    env.close()
+    with pytest.raises(InputError, match="observe_move_state"):
+        gym.make(ROTATE, action_space="5+1", observe_move_state=True)

@@ -38,13 +38,13 @@ from typing import Literal
 
 import numpy as np
 from gymnasium import spaces
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from piratenav.envs import rewards
 from piratenav.envs.actions import ActionMap, rotate_action_map
 from piratenav.envs.base import Episode, Evaluation, PirateEnv, StateField, Task
 from piratenav.envs.config import EnvConfig
-from piratenav.envs.rotate_expert import MOVES, RotateExpert
+from piratenav.envs.rotate_expert import EXPERT_SPACES, MOVES, RotateExpert
 from piratenav.envs.back_turn import exit_port
 from piratenav.envs.common import HeldSuccess, bend_spec, clamped_halves, scenario_bend
 from piratenav.envs.scenarios import NetworkSpec, StraightStart, bend_configuration, turn_roll
@@ -87,10 +87,21 @@ class RotateConfig(EnvConfig):
     #: Add both halves' roll errors θ − θ_g (wrapped to (−π, π]) to the state, so a policy
     #: need not compute the wrapped difference of two angles.
     observe_roll_errors: bool = False
+    #: Add what the swap's moves are decided on (``RotateExpert.move_state``): both halves'
+    #: roll-joint turn still to go, both V's openings and the centredness — functions of the
+    #: pose and the goal that a robot with joint encoders and a roll estimate computes.
+    observe_move_state: bool = False
 
     @property
     def tolerance(self) -> float:
         return math.radians(self.tolerance_deg)
+
+    @model_validator(mode="after")
+    def _check(self) -> RotateConfig:
+        if self.observe_move_state and self.action_space not in EXPERT_SPACES:
+            raise ValueError(f"observe_move_state needs an action_space of the swap's moves "
+                             f"({', '.join(EXPERT_SPACES)}), not {self.action_space!r}")
+        return self
 
 
 @dataclass(frozen=True)
@@ -120,6 +131,8 @@ class RotateTask(Task[RotateConfig, RollGoal]):
     def on_attach(self) -> None:
         self.outcome = HeldSuccess()
         self._mover = RotateExpert(self) if self.config.action_space == "moves" else None
+        self._probe = (self._mover or RotateExpert(self)) if self.config.observe_move_state \
+            else None
 
     def apply(self, action: np.ndarray) -> None:
         """``moves``: the move with the largest score acts, its setpoints and switches from the
@@ -149,6 +162,14 @@ class RotateTask(Task[RotateConfig, RollGoal]):
         if self.config.observe_roll_errors:
             fields.append(StateField("roll_errors", 2, -math.pi, math.pi, "rad",
                                      "θ − θ_g of the front and of the back half, wrapped"))
+        if self.config.observe_move_state:
+            fields += [
+                StateField("swap_turns", 2, -math.pi, math.pi, "rad",
+                           "roll-joint turn still to go of the front's and the back's swap"),
+                StateField("openings", 2, 0.0, 1.0, "1",
+                           "back and front V opening: 0 clamped at the centred fit, 1 hovering"),
+                StateField("centredness", 1, 0.0, 1.0, "1",
+                           "0 in the standard clamp, 1 centred (roll axis on the pipe's)")]
         return fields
 
     def goal_fields(self) -> list[StateField]:
@@ -174,6 +195,8 @@ class RotateTask(Task[RotateConfig, RollGoal]):
             g = self.goal.roll
             out.append(np.array([rewards.wrap_angle(reading.front.roll - g),
                                  rewards.wrap_angle(back - g)]))
+        if self._probe is not None:
+            out.append(self._probe.move_state())
         return out
 
     def goal_observation(self, reading: SensorReading) -> np.ndarray:

@@ -277,6 +277,15 @@ class RotateExpert:
         q = self._q()[0 if half == "back" else 4]
         return float(np.clip((fit - q) / (fit - tilt), 0.0, 1.0))
 
+    def move_state(self) -> np.ndarray:
+        """What the moves are decided on, from the pose and the goal: the roll-joint turn still
+        to go of the front's and of the back's swap (:meth:`turns`, rad), the back's and the
+        front's V opening (0 clamped at the centred fit, 1 hovering) and the centredness (0
+        standard clamp, 1 centred)."""
+        front, back = self.turns()
+        return np.array([front, back, self._opening("back"), self._opening("front"),
+                         self._centredness()])
+
     def previous_move(self) -> str | None:
         """The move the env's previous action was in, read from its switches (``_MODES``) and,
         for a release or a clamp, from whether its apex setpoint opens or closes the V; None
