@@ -61,10 +61,11 @@ def run_round(r: int, learner: Path, previous: Path, out: Path, networks: int, s
     return {"round": r, "learner": str(learner), "demos": str(demos),
             "model": str(run / "model.zip"), "networks": [seed, seed + networks - 1],
             "clone_command": "piratenav " + " ".join(clone),
-            "back_halves": this["episodes"], "decisions": this["decisions"],
+            "in_hierarchy": True, "episodes": this["episodes"], "decisions": this["decisions"],
             "learner_success_rate": this["learner_success_rate"],
             "routes_reached": this["routes_reached"],
             "aggregate_episodes": len(manifest["episodes"]),
+            "aggregate_decisions": int(sum(e["steps"] for e in manifest["episodes"])),
             "rollout_wall_time": this["wall_time"], "clone_wall_time": summary["wall_time"],
             "machine": summary.get("machine")}
 
@@ -94,7 +95,7 @@ def main(argv: list[str] | None = None) -> int:
         log["rounds"].append(entry)
         atomic_write_text(args.out / "dagger.json", json.dumps(log, indent=1) + "\n")
         print(f"round {r}: the back half cleared {entry['learner_success_rate']:.0%} of "
-              f"{entry['back_halves']}; routes reached {entry['routes_reached']}/"
+              f"{entry['episodes']} back halves; routes reached {entry['routes_reached']}/"
               f"{args.networks}", flush=True)
         learner, previous = Path(entry["model"]), Path(entry["demos"])
     return 0

@@ -214,25 +214,46 @@ def _dagger_info(paths: list[Path], model: Path) -> dict[str, Any]:
     logs = [json.loads(p.read_text()) for p in paths]
     rounds: list[dict[str, Any]] = []
     for i, log in enumerate(logs):
-        if i + 1 < len(logs):  # up to the round the next log continues from
-            nxt = Path(logs[i + 1]["policy"]).parent
+        if i + 1 < len(logs):  # up to the round the next log continues from: its first
+            # learner's round, or the round whose aggregate it adds to
+            nxt = {Path(logs[i + 1]["policy"]).parent, Path(logs[i + 1]["demos"])}
             kept = [r for r in log["rounds"] if r["round"] <= next(
-                (q["round"] for q in log["rounds"] if Path(q["model"]).parent == nxt),
+                (q["round"] for q in log["rounds"]
+                 if Path(q["model"]).parent in nxt or Path(q.get("demos", "")) in nxt),
                 len(log["rounds"]))]
         else:
             used = [r for r in log["rounds"] if Path(r["model"]).parent in model.parents]
             last = used[0]["round"] if used else len(log["rounds"])
             kept = [r for r in log["rounds"] if r["round"] <= last]
         offset = len(rounds)
-        rounds += [{k: r[k] for k in ("episodes", "decisions", "learner_success_rate",
-                                      "aggregate_episodes", "aggregate_decisions",
-                                      "rollout_wall_time", "clone_wall_time")}
-                   | {"round": r["round"] + offset} for r in kept]
+        rounds += [{k: _round_value(r, k) for k in (
+            "episodes", "decisions", "learner_success_rate", "aggregate_episodes",
+            "aggregate_decisions", "rollout_wall_time", "clone_wall_time")}
+            | {"round": r["round"] + offset}
+            | ({"in_hierarchy": True, "networks": r["networks"],
+                "routes_reached": r["routes_reached"]} if _in_hierarchy(r) else {})
+            for r in kept]
     first = logs[0]
     return {"command": first.get("command"), "demos": first["demos"], "policy": first["policy"],
             **({"continued": [log.get("command") for log in logs[1:]]} if len(logs) > 1
                else {}),
             "rounds": rounds}
+
+
+def _in_hierarchy(entry: dict[str, Any]) -> bool:
+    """A round of ``benchmarks/dagger_hierarchy.py`` (the back half labelled in traverses)."""
+    return bool(entry.get("in_hierarchy") or "back_halves" in entry)
+
+
+def _round_value(entry: dict[str, Any], key: str) -> Any:
+    """``key`` of a ``dagger.json`` round; a hierarchy round written before its log named its
+    back halves ``episodes`` gets them, and its aggregate's steps, from its folder."""
+    if key in entry:
+        return entry[key]
+    if key == "episodes":
+        return entry["back_halves"]
+    manifest = json.loads((Path(entry["demos"]) / "manifest.json").read_text())
+    return int(sum(e["steps"] for e in manifest["episodes"]))
 
 
 def _operator_part(manifest: dict[str, Any]) -> dict[str, Any]:
@@ -432,6 +453,20 @@ def card_md(card: dict[str, Any]) -> str:
             f"{rounds[-1]['aggregate_decisions']:,} labelled steps; "
             f"{sum(r['rollout_wall_time'] + r['clone_wall_time'] for r in rounds) / 60:.1f} min "
             "of roll-outs and cloning.")
+        inside = [r for r in rounds if r.get("in_hierarchy")]
+        if inside:
+            lines.append(
+                f"   Of those, the last {len(inside)} ran **inside the hierarchy** "
+                "(`benchmarks/dagger_hierarchy.py`): the rules top level with every shipped "
+                "sub-policy and the current clone as the back half, no scripted fallback, over "
+                f"{inside[0]['networks'][1] - inside[0]['networks'][0] + 1} fresh training "
+                "networks a round (§5.3.4's: 5 segments, half the bends transversal tees; "
+                "seeds " + ", ".join(f"{r['networks'][0]}–{r['networks'][1]}" for r in inside)
+                + "), every step of every back half labelled by the same expert on the "
+                "hierarchy's route: the states the top level hands the back half over in. "
+                "Routes reached per round: "
+                + ", ".join(f"{r['routes_reached']}/{r['networks'][1] - r['networks'][0] + 1}"
+                            for r in inside) + ".")
     tr = card.get("training") or {}
     if card["timesteps"]:
         lines.append(

@@ -7,6 +7,7 @@ import json
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "ship_policy.py"
 
@@ -88,3 +89,43 @@ def test_a_continued_dagger_run_numbers_its_rounds_on(tmp_path: Path) -> None:
     # the first run's rounds 1-2 (round 3 was not continued), then the continuation's 1-2
     assert [r["round"] for r in info["rounds"]] == [1, 2, 3, 4]
     assert info["command"] == "a" and info["continued"] == ["b"]
+
+
+def test_hierarchy_rounds_continue_from_the_aggregate_they_add_to(tmp_path: Path) -> None:
+    """A ``dagger_hierarchy.py`` log that adds to round 2's aggregate (its first learner the
+    shipped copy of round 2's model) continues after round 2, and the card says its rounds ran
+    inside the hierarchy."""
+    sys.path.insert(0, str(SCRIPT.parent))
+    import ship_policy
+
+    def rnd(r: int, run: str, **extra: Any) -> dict:
+        return {"round": r, "model": f"runs/{run}/round-{r}/bc/model.zip",
+                "demos": f"runs/{run}/round-{r}/demos", "episodes": 20, "decisions": 100,
+                "learner_success_rate": 0.5, "aggregate_episodes": 100 + 20 * r,
+                "aggregate_decisions": 1000, "rollout_wall_time": 1.0, "clone_wall_time": 2.0,
+                **extra}
+
+    first = {"command": "a", "demos": "d", "policy": "p0",
+             "rounds": [rnd(r, "a") for r in (1, 2, 3)]}
+    inside = {"command": "h", "demos": "runs/a/round-2/demos",
+              "policy": "src/piratenav/policies/back_turn/model.zip",
+              "rounds": [rnd(1, "h", in_hierarchy=True, networks=[40000, 40019],
+                             routes_reached=12)]}
+    (tmp_path / "a.json").write_text(json.dumps(first))
+    (tmp_path / "h.json").write_text(json.dumps(inside))
+    info = ship_policy._dagger_info([tmp_path / "a.json", tmp_path / "h.json"],
+                                    Path("runs/h/round-1/bc/model.zip"))
+    assert [r["round"] for r in info["rounds"]] == [1, 2, 3]
+    assert info["rounds"][-1]["in_hierarchy"] and "in_hierarchy" not in info["rounds"][0]
+    rate = {"success_rate": 0.9, "wrong_target_rate": 0.0, "episodes": 2, "seed": 0,
+            "episode_seeds": "2k+1"}
+    card = {"agent": "back-turn", "env_id": "piratenav/BackTurn-v0",
+            "recipe": ship_policy.RECIPES["back-turn"], "eval_mean": rate,
+            "eval_sampled": rate, "baselines": {"rows": {}},
+            "demos": {"episodes": 100, "attempts": 100, "operator_success_rate": 1.0,
+                      "replay_success_rate": 1.0},
+            "config": {"bc": {"epochs": 60}}, "timesteps": 0, "wall_time": 60.0,
+            "machine": "test", "flat_config": {}, "command": "piratenav train back-turn",
+            "eval_command": "piratenav eval back-turn", "dagger": info}
+    text = ship_policy.card_md(card)
+    assert "**inside the hierarchy**" in text and "40000–40019" in text and "12/20" in text
