@@ -1,6 +1,6 @@
-"""DAgger for the back-turn half inside the hierarchy (:mod:`piratenav.rl.hierarchy_dagger`):
-rounds of traverses over generated training networks, every learned back half labelled by the
-per-step back-turn expert, aggregated and re-cloned.
+"""DAgger for a turn half inside the hierarchy (:mod:`piratenav.rl.hierarchy_dagger`): rounds
+of traverses over generated training networks, every learned back (or enter) half labelled by
+the task's per-step expert, aggregated and re-cloned.
 
     MUJOCO_GL=egl .venv/bin/python benchmarks/dagger_hierarchy.py \\
         --demos runs/bt-clampobs-dagger/round-9/demos \\
@@ -8,10 +8,11 @@ per-step back-turn expert, aggregated and re-cloned.
         --rounds 2 --networks 20 --first-seed 40000 --out runs/bt-hier-dagger \\
         --set hparams=previous --set policy.model=state-mlp ...
 
-Round r (1…``--rounds``) runs the rules top level (every shipped sub-policy, the previous
-round's clone as the back half, no fallback) over networks ``first_seed + (r−1)·networks`` …
+``--agent`` (default ``back-turn``; or ``enter-turn``) is the half. Round r (1…``--rounds``)
+runs the rules top level (every shipped sub-policy, the previous round's clone as that half, no
+fallback) over networks ``first_seed + (r−1)·networks`` …
 into ``OUT/round-r/demos`` after the episodes of the previous round's folder (``--demos`` in
-round 1), then ``piratenav train back-turn --demos OUT/round-r/demos --timesteps 0 --set …``
+round 1), then ``piratenav train AGENT --demos OUT/round-r/demos --timesteps 0 --set …``
 into ``OUT/round-r/bc``. The network seeds are training seeds: keep them apart from the
 networks the tables are measured on (``benchmarks/traverse_table.py``: 20000 …). A finished
 step is skipped on a rerun; ``OUT/dagger.json`` records each round.
@@ -39,17 +40,17 @@ def _run(args: list[str]) -> None:
 
 
 def run_round(r: int, learner: Path, previous: Path, out: Path, networks: int, seed: int,
-              sets: list[str]) -> dict[str, Any]:
+              sets: list[str], agent: str = "back-turn") -> dict[str, Any]:
     """Record and clone round ``r``; its entry of ``dagger.json``."""
     from piratenav.rl.hierarchy_dagger import record_hierarchy_demos
 
     demos, run = out / f"round-{r}" / "demos", out / f"round-{r}" / "bc"
-    clone = ["train", "back-turn", "--demos", str(demos), "--timesteps", "0",
+    clone = ["train", agent, "--demos", str(demos), "--timesteps", "0",
              *[a for s in sets for a in ("--set", s)], "--out", str(run), "--no-progress"]
     if not (demos / "manifest.json").is_file():
         shutil.rmtree(demos, ignore_errors=True)
         record_hierarchy_demos(learner, previous, demos, networks, seed,
-                               log=lambda m: print(m, flush=True))
+                               log=lambda m: print(m, flush=True), agent=agent)
     if not (run / "model.zip").is_file():
         shutil.rmtree(run, ignore_errors=True)
         t0 = time.perf_counter()
@@ -72,9 +73,11 @@ def run_round(r: int, learner: Path, previous: Path, out: Path, networks: int, s
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--agent", choices=("back-turn", "enter-turn"), default="back-turn",
+                    help="the half to label (default back-turn)")
     ap.add_argument("--demos", type=Path, required=True,
-                    help="the back-turn demonstrations or DAgger aggregate to add to")
-    ap.add_argument("--policy", type=Path, required=True, help="round 1's back half (model zip)")
+                    help="the agent's demonstrations or DAgger aggregate to add to")
+    ap.add_argument("--policy", type=Path, required=True, help="round 1's half (model zip)")
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--networks", type=int, default=20, help="training networks per round")
     ap.add_argument("--first-seed", type=int, default=40000)
@@ -86,16 +89,17 @@ def main(argv: list[str] | None = None) -> int:
         print("dagger_hierarchy: --rounds and --networks must be at least 1", file=sys.stderr)
         return 2
     learner, previous = args.policy, args.demos
-    log: dict[str, Any] = {"demos": str(args.demos), "policy": str(args.policy),
+    log: dict[str, Any] = {"agent": args.agent, "demos": str(args.demos),
+                           "policy": str(args.policy),
                            "command": "python benchmarks/dagger_hierarchy.py " + " ".join(
                                sys.argv[1:] if argv is None else argv), "rounds": []}
     for r in range(1, args.rounds + 1):
         entry = run_round(r, learner, previous, args.out, args.networks,
-                          args.first_seed + (r - 1) * args.networks, args.set)
+                          args.first_seed + (r - 1) * args.networks, args.set, args.agent)
         log["rounds"].append(entry)
         atomic_write_text(args.out / "dagger.json", json.dumps(log, indent=1) + "\n")
-        print(f"round {r}: the back half cleared {entry['learner_success_rate']:.0%} of "
-              f"{entry['episodes']} back halves; routes reached {entry['routes_reached']}/"
+        print(f"round {r}: the learned half succeeded in {entry['learner_success_rate']:.0%} "
+              f"of {entry['episodes']}; routes reached {entry['routes_reached']}/"
               f"{args.networks}", flush=True)
         learner, previous = Path(entry["model"]), Path(entry["demos"])
     return 0

@@ -288,3 +288,39 @@ def test_the_back_half_labeller_records_the_learned_half_with_the_experts_labels
     assert rec.obs[0]["state"].shape == turn.leaving.task.observation_space["state"].shape
     assert isinstance(labeller._expert, BackTurnExpert)
     assert labeller._expert.bend.element == bend.element
+
+
+def test_the_enter_half_labeller_labels_with_the_enter_turn_expert_on_the_route(
+        policies: dict[str, Path | None], tmp_path: Path) -> None:
+    from piratenav.envs.expert import EnterTurnExpert
+    from piratenav.rl.config import make_config
+    from piratenav.rl.hierarchy_dagger import HalfLabeller
+    from piratenav.rl.train import train
+
+    enter = train(make_config("enter-turn", {"env.randomize": True, "env.forced_clamp": False,
+                                             "env.action_space": "12-signed",
+                                             "env.start_roll": "aligned",
+                                             "env.tee_orientation": "random",
+                                             "train.timesteps": 0, "train.n_envs": 1,
+                                             "ppo.n_steps": 64, "ppo.batch_size": 32}),
+                  tmp_path / "enter-turn", progress=False).run_dir
+    registry = build_registry(policies={**policies, "enter-turn": enter})
+    turn = registry["turn"]
+    turn.stall_time = 1.0  # type: ignore[attr-defined]
+    ctx, route = _ctx("tee-horizontal")
+    labeller = HalfLabeller("enter-turn")
+    ctx.observer = labeller
+    bend, ctl = route.bends[0], ctx.ctl
+    situation = Situation("turn", route.line.length - ctl.cfg.end_margin, 0.0, bend,
+                          subgoal_of(ctl.world.network, bend))
+    ctl.begin()
+    ctl.drive_to(bend.s_entry - ctl.cfg.roll_clearance)
+    ctl.roll_for(bend)
+    outcome = turn.enter(ctx, situation)  # type: ignore[attr-defined]
+    (rec,) = labeller.episodes
+    assert len(rec.actions) == len(rec.executed) > 0 and rec.ended_by == outcome.reason
+    assert isinstance(labeller._expert, EnterTurnExpert)
+    assert labeller._expert.bend.element == bend.element
+    assert labeller._expert.phase() in EnterTurnExpert.PHASES
+    with pytest.raises(InputError, match="agent"):
+        HalfLabeller("rotate")

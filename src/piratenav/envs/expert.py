@@ -90,12 +90,18 @@ class EnterTurnExpert:
         self.ctl: ScriptedController | None = None
 
     def reset(self) -> None:
-        """Plan the route through the episode's target outlet on the env's new world."""
+        """Plan the route through the episode's target outlet on the env's new world (or take
+        a view's ``route``, the bend being the goal's)."""
         env = self.env
         network = env.world.network
-        order = plan_scripted_route(network, goal=int(env.episode.goal.direction))[0]
-        self.ctl = ScriptedController(env.world, route_line(network, order), self.cfg)
-        self.bend = self.ctl.route.bends[0]
+        goal = env.episode.goal
+        route = getattr(env, "route", None)  # a view's: the hierarchy's route
+        if route is None:
+            route = route_line(network, plan_scripted_route(network,
+                                                            goal=int(goal.direction))[0])
+        self.ctl = ScriptedController(env.world, route, self.cfg)
+        self.bend = next((b for b in self.ctl.route.bends if b.element == goal.bend),
+                         self.ctl.route.bends[0])
         self.roll_target = float(self.ctl.targets[N.ROLL_INDEX])
         self._phase, self._since = 0, float(env.world.data.time)
         self._front: dict[int, float] = {}

@@ -1,18 +1,20 @@
-"""DAgger inside the hierarchy: label the states a learned back-turn half meets where the top
-level hands it over (Ross, Gordon & Bagnell 2011; §4.4).
+"""DAgger inside the hierarchy: label the states a learned turn half meets where the top level
+hands it over (Ross, Gordon & Bagnell 2011; §4.4).
 
 BackTurn-v0 starts the robot bent along the turn, or after the per-step enter-turn expert's
-success (``start="entered"``). Inside a traverse the back half starts wherever the learned
-enter half and the options before it left the robot (in a wide corner after a learned enter
-half: both V's clamped, the back apex at its limit, the wheels still turning), states the
-back-turn task never drew. :func:`record_hierarchy_demos` runs the rules top level over
-generated networks (§5.3.4's scenario) with every shipped sub-policy and ``learner`` as the
-back half, no scripted fallback, and labels every step of every back half with the per-step
-back-turn expert (:class:`~piratenav.envs.expert.BackTurnExpert`, on the hierarchy's route),
-the learner acting. Each back half is one episode of the folder, aggregated after the
-episodes of ``aggregate`` (a back-turn demonstration or DAgger folder, whose env options the
-recording takes over so the observations match), ready for ``piratenav train back-turn
---demos OUT --timesteps 0``.
+success (``start="entered"``); EnterTurn-v0 clamped in its lead-in, rolled for the turn.
+Inside a traverse each half starts wherever the options before it left the robot (in a wide
+corner after a learned enter half: both V's clamped, the back apex at its limit, the wheels
+still turning), states the tasks never drew. :func:`record_hierarchy_demos` runs the rules top
+level over generated networks (§5.3.4's scenario) with every shipped sub-policy and
+``learner`` as the ``agent``'s half (``back-turn`` or ``enter-turn``), no scripted fallback,
+and labels every step of every such half with the task's per-step expert
+(:class:`~piratenav.envs.expert.BackTurnExpert` or
+:class:`~piratenav.envs.expert.EnterTurnExpert`, on the hierarchy's route), the learner
+acting. Each half is one episode of the folder, aggregated after the episodes of
+``aggregate`` (a demonstration or DAgger folder of the agent, whose env options the recording
+takes over so the observations match), ready for ``piratenav train AGENT --demos OUT
+--timesteps 0``.
 """
 
 from __future__ import annotations
@@ -37,34 +39,39 @@ from piratenav.rl.demos import (
     dagger_manifest,
 )
 
-__all__ = ["BackHalfLabeller", "TRAVERSE_SCENARIO", "record_hierarchy_demos"]
+__all__ = ["AGENTS", "BackHalfLabeller", "HalfLabeller", "TRAVERSE_SCENARIO",
+           "record_hierarchy_demos"]
 
-#: The agent whose halves are labelled.
-AGENT = "back-turn"
+#: The agents whose halves can be labelled.
+AGENTS = ("back-turn", "enter-turn")
 
 #: §5.3.4's networks: 5 segments, half the bends tees, every tee transversal.
 TRAVERSE_SCENARIO: dict[str, Any] = {"segments": 5, "p_tee": 0.5, "p_transversal": 1.0}
 
 
-class BackHalfLabeller(OptionObserver):
-    """Records every learned back-turn half of a run: the learner's observations and actions,
+class HalfLabeller(OptionObserver):
+    """Records every learned ``agent`` half of a run: the learner's observations and actions,
     the expert's label of each state, the task's rewards, and the half's outcome."""
 
-    def __init__(self) -> None:
+    def __init__(self, agent: str = "back-turn") -> None:
+        if agent not in AGENTS:
+            raise InputError("--agent", f"one of {', '.join(AGENTS)}, not {agent!r}")
+        self.agent = agent
         self.episodes: list[Recording] = []
         self._rec: Recording | None = None
         self._expert: Any = None
 
     def begin(self, ctx: OptionContext, sub: SubPolicy, goal: Any) -> None:
-        from piratenav.envs.expert import BackTurnExpert
+        from piratenav.envs.expert import BackTurnExpert, EnterTurnExpert
 
-        if sub.agent != AGENT:
+        if sub.agent != self.agent:
             return
         task = sub.task
         view = SimpleNamespace(world=ctx.world, sensors=task.sensors, config=task.config,
                                task=task, episode=SimpleNamespace(goal=goal),
                                route=ctx.ctl.route)
-        self._expert = BackTurnExpert(view)
+        expert = BackTurnExpert if self.agent == "back-turn" else EnterTurnExpert
+        self._expert = expert(view)
         self._expert.reset()
         self._rec = Recording()
 
@@ -88,17 +95,27 @@ class BackHalfLabeller(OptionObserver):
         self._rec = None
 
 
+class BackHalfLabeller(HalfLabeller):
+    """:class:`HalfLabeller` of the back-turn half."""
+
+    def __init__(self) -> None:
+        super().__init__("back-turn")
+
+
 def record_hierarchy_demos(learner: str | Path, aggregate: str | Path, out: str | Path,
                            networks: int, first_seed: int,
-                           log: Callable[[str], None] | None = None) -> dict[str, Any]:
+                           log: Callable[[str], None] | None = None,
+                           agent: str = "back-turn") -> dict[str, Any]:
     """Run the rules top level over ``networks`` generated networks (seeds ``first_seed`` …,
-    :data:`TRAVERSE_SCENARIO`) with ``learner`` as the back-turn half (module doc); write the
-    episodes of ``aggregate`` and then every labelled back half into ``out``; the manifest."""
+    :data:`TRAVERSE_SCENARIO`) with ``learner`` as the ``agent``'s half (module doc); write
+    the episodes of ``aggregate`` and then every labelled half into ``out``; the manifest."""
     from piratenav import policies as shipped
     from piratenav.apps.network import make_network
     from piratenav.hierarchy import build_registry, run_hierarchy
     from piratenav.rl.config import make_config
 
+    if agent not in AGENTS:
+        raise InputError("--agent", f"one of {', '.join(AGENTS)}, not {agent!r}")
     if networks < 1:
         raise InputError("--networks", f"must be at least 1, got {networks}")
     out = Path(out)
@@ -106,20 +123,20 @@ def record_hierarchy_demos(learner: str | Path, aggregate: str | Path, out: str 
         raise InputError("--out", f"{out} already holds demonstrations; choose another --out")
     if not Path(learner).is_file():
         raise InputError("--policy", f"{learner} is not a model file")
-    earlier_manifest = _read_manifest(aggregate, AGENT, "--aggregate")
-    config = make_config(AGENT, {f"env.{k}": v for k, v in earlier_manifest["env"].items()})
+    earlier_manifest = _read_manifest(aggregate, agent, "--aggregate")
+    config = make_config(agent, {f"env.{k}": v for k, v in earlier_manifest["env"].items()})
     out.mkdir(parents=True, exist_ok=True)
-    earlier, rows = _copy_episodes(aggregate, AGENT, config, out)
+    earlier, rows = _copy_episodes(aggregate, agent, config, out)
     agents = [a for a in shipped.available()
               if a in ("clamp-drive", "enter-turn", "back-turn", "rotate")]
     paths: dict[str, Path | None] = {a: shipped.shipped_policy(a) for a in agents}
-    paths[AGENT] = Path(learner)
+    paths[agent] = Path(learner)
     registry = build_registry(policies=paths)
     new: list[dict[str, Any]] = []
     routes = []
     t0 = time.perf_counter()
     for seed in range(first_seed, first_seed + networks):
-        labeller = BackHalfLabeller()
+        labeller = HalfLabeller(agent)
         net = make_network(seed, TRAVERSE_SCENARIO)
         result = run_hierarchy(net, seed=seed, registry=registry, fallback=False,
                                observer=labeller)
@@ -134,8 +151,8 @@ def record_hierarchy_demos(learner: str | Path, aggregate: str | Path, out: str 
                         "label_error": round(float(np.mean(np.abs(executed - actions))), 4)})
         if log is not None:
             halves = labeller.episodes
-            log(f"network {seed}: {result.reason}; {len(halves)} back halves, "
-                f"{sum(r.success for r in halves)} cleared")
+            log(f"network {seed}: {result.reason}; {len(halves)} {agent} halves, "
+                f"{sum(r.success for r in halves)} succeeded")
     rnd = {"policy": str(learner), "beta": 0.0, "seed": first_seed, "episodes": len(new),
            "networks": networks, "routes_reached": int(sum(routes)),
            "decisions": int(sum(r["steps"] for r in new)),
