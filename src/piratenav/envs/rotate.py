@@ -116,6 +116,10 @@ class RotateTask(Task[RotateConfig, RollGoal]):
 
     name = "rotate"
     term_names = ("clamp", "angle")
+    #: ``moves``: the primitives the chosen move acts through; ``observe_move_state``: what
+    #: the move state is read from (both made on attach).
+    _mover: RotateExpert | None = None
+    _probe: RotateExpert | None = None
 
     def make_action_map(self) -> ActionMap:
         """The map that writes ``ctrl``; ``moves`` acts through ``6+2+2-mixed``."""
