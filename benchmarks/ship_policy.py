@@ -67,14 +67,15 @@ RECIPES: dict[str, dict[str, Any]] = {
                   "overrides": {**_FINE_TUNE, "policy.model": "state-mlp",
                                 "policy.mlp_hidden": [256, 256], "bc.epochs": 60,
                                 "ppo.log_std_init": -2.3, "ppo.ent_coef": 0.0}},
-    # ``6+2+2-relative``: the clamp-swap-roll moves with setpoints relative to the joint angles
-    # and binary apex switches (absolute setpoints and +speed/−1 switches cloned to 0%); the
-    # joints' velocities (has a clamping V settled?) and the wrapped roll errors observed; the
-    # per-step expert's episodes (cloning the operator's failed: 0 of 30); the previous action
-    # hidden; a state MLP as the turns'
-    "rotate": {"env": {"randomize": True, "success_halves": "both",
-                       "action_space": "6+2+2-relative", "observe_joint_velocities": True,
-                       "observe_roll_errors": True, "observe_previous_action": False},
+    # ``moves``: the policy picks one of §4.2's swap moves each step and the per-step expert's
+    # primitives give the setpoints (every clone in a setpoint space, 28 DAgger rounds, held
+    # 0–3%: the moves' order was what failed); what the moves are decided on observed (the
+    # swap turns, the V openings, the centredness), with the joints' velocities (has a
+    # clamping V settled?), the wrapped roll errors and the previous action (the move the
+    # robot was in: the expert reads it there); the per-step expert's episodes; a state MLP
+    "rotate": {"env": {"randomize": True, "success_halves": "both", "action_space": "moves",
+                       "observe_joint_velocities": True, "observe_roll_errors": True,
+                       "observe_move_state": True, "observe_previous_action": True},
                "demos": 100, "expert": True,
                "overrides": {**_FINE_TUNE, "policy.model": "state-mlp",
                              "policy.mlp_hidden": [256, 256], "bc.epochs": 60,

@@ -209,6 +209,8 @@ def test_an_entered_back_turn_starts_where_the_enter_turn_expert_succeeded() -> 
     assert env.task.remaining() > 0.0
     info, phases = run_back_expert(env, seed=3)
     assert info["success"], info
+    # handed over with the front V clamped, the expert pulls at once (no timed clamp)
+    assert phases[0] in ("pull", "climb") and "clamp front" not in phases
     again, _ = env.reset(seed=3)  # a seed gives one episode
     np.testing.assert_array_equal(again["state"], obs["state"])
     env.close()

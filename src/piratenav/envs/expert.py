@@ -291,13 +291,25 @@ class BackTurnExpert(EnterTurnExpert):
         """``clamp front`` → ``pull`` → ``out``, or ``climb`` throughout (module doc)."""
         now = float(self.env.world.data.time)
         k = self._phase
-        if k == 3 and now - self._since >= self.cfg.clamp_time + 0.2:
+        if k == 3 and (now - self._since >= self.cfg.clamp_time + 0.2 or self._front_held()):
             k = 4
         if k in (3, 4) and self.env.task.remaining() < self.OUT_MARGIN:
             k = 5
         if k != self._phase:
             self._phase, self._since = k, now
         return self.PHASES[self._phase]
+
+    def _front_held(self) -> bool:
+        """The front V counts as clamped (as the tasks measure it): the enter half's success,
+        where the hierarchy hands the back half over. From BackTurn-v0's own start the front
+        V does not count as clamped before the clamp time is over, so the clamp runs its time;
+        handed over clamped, the pull starts at once (a timed clamp there would give states
+        that look like the pull's a label the pose does not explain)."""
+        from piratenav.envs.common import clamped_halves
+
+        env = self.env
+        reading = env.sensors.read(with_image=False)
+        return bool(clamped_halves(env.world, reading, env.config.clamp_tolerance)[1])
 
     def action(self) -> np.ndarray:
         """The normalised action of the phase now (clipped to [−1, 1])."""
