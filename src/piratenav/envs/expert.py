@@ -33,8 +33,9 @@ has rolled the robot) and the drive action spaces without a forced clamp
 (``forced_clamp=false``: every joint a servo setpoint).
 
 :class:`BackTurnExpert` labels BackTurn-v0, which starts where the enter half leaves off (the
-robot bent along the turn, the front past the arc): it starts in **clamp the front** and goes on
-with the same **pull** (wheels at the robot's top speed), then, once the rear tip is within
+robot bent along the turn, the front past the arc): it starts in **clamp the front** (for the
+operator's clamp time, or not at all where the front V already counts as clamped, as the
+enter half hands it over) and goes on with the same **pull** (wheels at the robot's top speed), then, once the rear tip is within
 ``OUT_MARGIN`` of the task's exit point, **out**: both V's in the standard clamp, wheels at
 ``slow_speed``, until the task counts a V clamped in the exit pipe. Into an exit pipe that
 rises (its axis within 45° of up) the pull stalls against gravity with one V clamped, so the
