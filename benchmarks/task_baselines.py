@@ -94,6 +94,11 @@ def action_of(env: PirateEnv, joints: dict[str, float], clamp: float, wheels: fl
 def constants(env: PirateEnv) -> dict[str, np.ndarray]:
     """The constant actions tried on ``env``'s action space, by name."""
     zeros = np.zeros(env.action_space.shape, np.float32)
+    if getattr(env.config, "action_space", None) == "moves":  # Rotate's moves: one, always
+        from piratenav.envs.rotate_expert import MOVES
+
+        return {f"always {move}": np.where(np.arange(len(MOVES)) == k, 1.0, -1.0)
+                .astype(np.float32) for k, move in enumerate(MOVES)}
     if not env.task.action_map.wheels:  # Rotate: the roll joint is the lever
         def rolled(roll: float) -> np.ndarray:
             return action_of(env, {**stance(), N.ROLL: roll}, 1.0, 0.0)

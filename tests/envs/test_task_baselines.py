@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from tests.benchmarks.loading import load_benchmark
@@ -47,3 +48,15 @@ def test_constants_fit_every_action_space(bench) -> None:
         env = cls()
         for name, action in bench.constants(env).items():
             assert env.action_space.contains(action), name
+
+
+def test_the_rotate_moves_constants_are_each_move_always(bench) -> None:
+    from piratenav.envs.rotate import RotateEnv
+    from piratenav.envs.rotate_expert import MOVES
+
+    env = RotateEnv(action_space="moves")
+    consts = bench.constants(env)
+    assert len(consts) == len(MOVES)
+    for move, (name, action) in zip(MOVES, consts.items()):
+        assert env.action_space.contains(action) and name == f"always {move}"
+        assert MOVES[int(np.argmax(action))] == move
