@@ -4,7 +4,7 @@
     python benchmarks/ship_policy.py AGENT train  [--run DIR] [--timesteps N]
     python benchmarks/ship_policy.py AGENT select [--run DIR] [--episodes 50]
     python benchmarks/ship_policy.py AGENT ship   [--run DIR] [--model ZIP] [--episodes 200]
-    python benchmarks/ship_policy.py AGENT card
+    python benchmarks/ship_policy.py AGENT card   [--baselines] [--dagger-log DAGGER.json ...]
 
 ``demos`` records the scripted operator's successful episodes (``piratenav demos``) with the
 agent's recipe below (``--noise``: the robot executes the operator's action plus noise while
@@ -457,7 +457,8 @@ def card_md(card: dict[str, Any]) -> str:
         inside = [r for r in rounds if r.get("in_hierarchy")]
         if inside:
             lines.append(
-                f"   Of those, the last {len(inside)} ran **inside the hierarchy** "
+                ("   The last round ran" if len(inside) == 1
+                 else f"   The last {len(inside)} rounds ran") + " **inside the hierarchy** "
                 "(`benchmarks/dagger_hierarchy.py`): the rules top level with every shipped "
                 "sub-policy and the current clone as the back half, no scripted fallback, over "
                 f"{inside[0]['networks'][1] - inside[0]['networks'][0] + 1} fresh training "
@@ -529,6 +530,11 @@ def cmd_card(agent: str, args: argparse.Namespace) -> dict[str, Any]:
         manifest = json.loads((demos_dir(agent, args) / "manifest.json").read_text())
         card["demos"].update(_operator_part(manifest))
         (ship / "card.json").write_text(json.dumps(card, indent=1) + "\n")
+    if args.baselines:  # the task's baseline rows measured again (results/task_baselines)
+        from piratenav.rl.baselines import task_baselines
+
+        card["baselines"] = task_baselines(agent, "held")
+        (ship / "card.json").write_text(json.dumps(card, indent=1) + "\n")
     if args.in_hierarchy is not None:
         card["in_hierarchy"] = args.in_hierarchy == "yes"
         if args.hierarchy_note:
@@ -557,6 +563,9 @@ def main() -> None:
                              "does worse than the scripted move there; measure with "
                              "benchmarks/traverse_table.py)")
     parser.add_argument("--hierarchy-note", help="card: the measurement behind --in-hierarchy")
+    parser.add_argument("--baselines", action="store_true",
+                        help="card: take the baseline rows from results/task_baselines.json "
+                             "again (measured after the ship)")
     parser.add_argument("--dagger-log", action="append", metavar="DAGGER.json",
                         help="ship: the dagger.json of the DAgger rounds the model comes from "
                              "(benchmarks/dagger_traverse.py), for the card; again for a run "

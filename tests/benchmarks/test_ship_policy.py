@@ -41,6 +41,11 @@ def test_demos_clone_select_ship_card(tmp_path: Path) -> None:
     assert card["demos"]["episodes"] == 1 and card["timesteps"] == 0
     text = (ship / "card.md").read_text()
     assert "mean action" in text and "piratenav train back-turn --demos" in text
+    # the baselines taken again after the ship: the rows of results/task_baselines.json
+    card["baselines"] = {"rows": {}}
+    (ship / "card.json").write_text(json.dumps(card))
+    _run("back-turn", "card", "--baselines", "--ship-dir", str(ship))
+    assert json.loads((ship / "card.json").read_text())["baselines"]["rows"]
 
 
 def test_card_of_a_dagger_model_names_its_rounds() -> None:
