@@ -4,14 +4,15 @@ label beside what the policy does, on the states the policy drives to.
     MUJOCO_GL=egl .venv/bin/python benchmarks/rotate_trace.py --policy RUN_OR_MODEL.zip \
         [--episodes 2] [--seed 3] [--first 0] [--every 10] [--sampled]
 
-The env is the policy's own config (``6+2+2`` or ``6+2+2-relative``) with domain randomisation
-on and success ``held``; episode ``k`` has seed ``2*((seed<<32)|k)+1`` (the evaluation's).
-Each printed line: the step, the expert's move (:class:`~piratenav.envs.rotate_expert.
-RotateExpert`), the signs of the label's four switches and of the policy's (apex bend_1, apex
-bend_4, back wheels free, front wheels free), the largest setpoint difference (normalised
-action units), the front's and back's roll errors (°), the centredness and the two V's
-openings. A line is printed when the move changes, when the switches disagree, and every
-``--every`` steps; the episode's outcome ends it.
+The env is the policy's own config (``moves``, or a setpoint space: ``6+2+2``,
+``6+2+2-relative``, ``6+2+2-mixed``) with domain randomisation on and success ``held``; episode
+``k`` has seed ``2*((seed<<32)|k)+1`` (the evaluation's). Each printed line: the step, the
+expert's move (:class:`~piratenav.envs.rotate_expert.RotateExpert`), then in ``moves`` the
+policy's move, in a setpoint space the signs of the label's four switches and of the policy's
+(apex bend_1, apex bend_4, back wheels free, front wheels free) and the largest setpoint
+difference (normalised action units); the front's and back's roll errors (°), the centredness
+(and, in a setpoint space, the two V's openings). A line is printed when the move changes,
+when the policy disagrees, and every ``--every`` steps; the episode's outcome ends it.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ def main(argv: list[str] | None = None) -> int:
     import gymnasium as gym
 
     import piratenav  # noqa: F401  (registers the ids)
-    from piratenav.envs.rotate_expert import RotateExpert
+    from piratenav.envs.rotate_expert import MOVES, RotateExpert
     from piratenav.rl.evaluate import load_model, resolve_policy
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -46,6 +47,7 @@ def main(argv: list[str] | None = None) -> int:
     options = {**(dict(config.env) if config else {}), "randomize": True, "success_rule": "held"}
     env = gym.make("piratenav/Rotate-v0", **options).unwrapped
     expert = RotateExpert(env)
+    moves = env.config.action_space == "moves"
     for k in range(args.first, args.first + args.episodes):
         obs, _ = env.reset(seed=2 * ((args.seed << 32) | k) + 1)
         expert.reset()
@@ -57,7 +59,14 @@ def main(argv: list[str] | None = None) -> int:
             action = np.asarray(model.predict(obs, deterministic=not args.sampled)[0],
                                 dtype=np.float32)
             front, back = expert.errors()
-            if move != last or signs(action) != signs(label) or t % args.every == 0:
+            if moves:  # the policy's move beside the expert's, no setpoints to compare
+                chosen = MOVES[int(np.argmax(action))]
+                if move != last or chosen != move or t % args.every == 0:
+                    print(f"{t:4d} {move:13s} policy {chosen:13s} "
+                          f"error front {math.degrees(front):7.1f}° "
+                          f"back {math.degrees(back):7.1f}° centred "
+                          f"{expert._centredness():.2f}")
+            elif move != last or signs(action) != signs(label) or t % args.every == 0:
                 print(f"{t:4d} {move:13s} label {signs(label)} policy {signs(action)} "
                       f"setpoints Δ {np.abs(action[:6] - label[:6]).max():.2f} "
                       f"error front {math.degrees(front):7.1f}° back {math.degrees(back):7.1f}° "

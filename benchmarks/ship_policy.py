@@ -155,11 +155,16 @@ def command_line(config: Any) -> str:
 def cmd_demos(agent: str, args: argparse.Namespace) -> dict[str, Any]:
     from piratenav.rl.demos import record_demos
 
+    from piratenav.cli.args import assignments
+
     r = _recipe(agent)
+    # the recipe's env with the env.* of --set on top, as train has it
+    env = {**r["env"], **{k[len("env."):]: v for k, v in assignments(args.set).items()
+                          if k.startswith("env.")}}
     t0 = time.monotonic()
     result = record_demos(agent, args.demo_episodes or r["demos"], demos_dir(agent, args),
                           seed=args.demo_seed, max_attempts=r.get("demo_attempts"),
-                          env_overrides=dict(r["env"]), noise=args.noise,
+                          env_overrides=env, noise=args.noise,
                           noise_fraction=args.noise_fraction, expert=bool(r.get("expert")),
                           log=lambda line: print(line, file=sys.stderr))
     out = {k: v for k, v in result.items() if k != "episodes"}

@@ -7,6 +7,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
+from piratenav.envs.rotate_expert import MOVES
+
 BENCH = Path(__file__).resolve().parents[2] / "benchmarks"
 
 
@@ -16,15 +20,24 @@ def _run(*args: str) -> str:
     return proc.stdout
 
 
-def test_trace_prints_moves_labels_and_the_outcome(tmp_path: Path) -> None:
+@pytest.mark.parametrize("space", ["moves", "6+2+2-mixed"])
+def test_trace_prints_moves_labels_and_the_outcome(tmp_path: Path, space: str) -> None:
+    """The recipe's ``moves`` space: the expert's move beside the policy's; a setpoint space:
+    the label's switches beside the policy's."""
     demos, run = tmp_path / "demos", tmp_path / "run"
     common = ["--demos-dir", str(demos), "--run", str(run), "--workers", "1",
-              "--set", "env.max_episode_seconds=1.0"]
+              "--set", f"env.action_space={space}"]
     _run(str(BENCH / "ship_policy.py"), "rotate", "demos", "--demo-episodes", "1", *common)
+    # a short episode to trace (the demonstration needed the whole roll)
     _run(str(BENCH / "ship_policy.py"), "rotate", "train", "--timesteps", "0",
-         "--set", "bc.epochs=1", *common)
+         "--set", "bc.epochs=1", "--set", "env.max_episode_seconds=1.0", *common)
     out = _run(str(BENCH / "rotate_trace.py"), "--policy", str(run), "--episodes", "1",
                "--every", "5").splitlines()
     assert out[0].startswith("episode 0:")
-    assert out[1].split()[:2] == ["0", "centre"] and "label ----" in out[1]
+    assert out[1].split()[:2] == ["0", "centre"]
+    if space == "moves":
+        chosen = out[1].split("policy ", 1)[1][:13].strip()
+        assert chosen in MOVES
+    else:
+        assert "label ----" in out[1]
     assert out[-1].startswith("end: success")
