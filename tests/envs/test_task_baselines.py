@@ -27,7 +27,9 @@ def test_runs_with_one_episode(bench, tmp_path: Path, capsys) -> None:
     # the shipped clamp drive is the learned row
     assert list(clamp) == ["random", "constant", "scripted", "learned (mean)",
                            "learned (sampled)"]
-    assert list(doc["tasks"]["rotate"]["baselines"]) == ["random", "constant", "scripted"]
+    # rotate ships too (its policy judged in its own env)
+    assert list(doc["tasks"]["rotate"]["baselines"]) == ["random", "constant", "scripted",
+                                                         "learned (mean)", "learned (sampled)"]
     for b in clamp.values():
         assert b["episodes"] == 1 and 0.0 <= b["held"] <= b["thesis"] <= 1.0
     assert clamp["constant"]["action"] in clamp["constant"]["screened"]

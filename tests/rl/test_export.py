@@ -202,7 +202,7 @@ def test_failed_export_leaves_no_file(tmp_path: Path, monkeypatch: pytest.Monkey
     ["export", "clamp-drive", "--policy", "NOTMODEL", "--onnx", "OUT/p.onnx"],
     ["export", "clamp-drive", "--onnx", "OUT/missing/p.onnx"],
     ["export", "clamp-drive", "--onnx", "OUT"],
-    ["export", "rotate", "--onnx", "OUT/p.onnx"],
+    ["eval", "rotate", "--onnx", "SHIPPED"],  # the clamp drive's graph for another task
     ["eval", "clamp-drive", "--onnx", "NOTMODEL"],
     ["eval", "clamp-drive", "--onnx", "OUT/none.onnx"],
     ["eval", "enter-turn", "--onnx", "SHIPPED"],

@@ -187,7 +187,7 @@ def test_shipped_card(agent: str) -> None:
     ["train"],
     ["eval", "clamp-drive", "--policy", "/nonexistent/model.zip"],
     ["eval", "clamp-drive", "--episodes", "-1"],
-    ["eval", "rotate"],
+    ["eval", "rotate", "--set", "env.observe_move_state=maybe"],
     ["eval", "clamp-drive", "--set", "ppo.gamma=0.5"],
     ["plot", "/nonexistent/run"],
 ])
