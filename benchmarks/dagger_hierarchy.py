@@ -28,15 +28,11 @@ import time
 from pathlib import Path
 from typing import Any
 
-from piratenav.io import atomic_write_text
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from dagger_traverse import _run  # noqa: E402  (the same in-process piratenav call)
 
-def _run(args: list[str]) -> None:
-    from piratenav.cli import main
-
-    code = main(args)
-    if code != 0:
-        raise SystemExit(f"piratenav {' '.join(args)} exited with {code}")
+from piratenav.io import atomic_write_text  # noqa: E402
 
 
 def run_round(r: int, learner: Path, previous: Path, out: Path, networks: int, seed: int,

@@ -48,6 +48,20 @@ def test_demos_clone_select_ship_card(tmp_path: Path) -> None:
     assert json.loads((ship / "card.json").read_text())["baselines"]["rows"]
 
 
+def _dagger_card(ship_policy: Any, agent: str, dagger: dict) -> dict:
+    """A card of a cloned ``agent`` policy (90% mean and sampled on 2 episodes) with the
+    DAgger account ``dagger``."""
+    rate = {"success_rate": 0.9, "wrong_target_rate": 0.0, "episodes": 2, "seed": 0,
+            "episode_seeds": "2k+1"}
+    return {"agent": agent, "env_id": f"piratenav/{agent}", "recipe": ship_policy.RECIPES[agent],
+            "eval_mean": rate, "eval_sampled": rate, "baselines": {"rows": {}},
+            "demos": {"episodes": 100, "attempts": 100, "operator_success_rate": 1.0,
+                      "replay_success_rate": 0.8},
+            "config": {"bc": {"epochs": 60}}, "timesteps": 0, "wall_time": 60.0,
+            "machine": "test", "flat_config": {}, "command": f"piratenav train {agent}",
+            "eval_command": f"piratenav eval {agent}", "dagger": dagger}
+
+
 def test_card_of_a_dagger_model_names_its_rounds() -> None:
     sys.path.insert(0, str(SCRIPT.parent))
     import ship_policy
@@ -56,18 +70,9 @@ def test_card_of_a_dagger_model_names_its_rounds() -> None:
                "aggregate_episodes": 100 + 20 * r, "aggregate_decisions": 20000 + 3000 * r,
                "rollout_wall_time": 60.0, "clone_wall_time": 90.0}
               for r, s in ((1, 0.45), (2, 0.7))]
-    rate = {"success_rate": 0.9, "wrong_target_rate": 0.0, "episodes": 2, "seed": 0,
-            "episode_seeds": "2k+1"}
-    card = {"agent": "enter-turn", "env_id": "piratenav/EnterTurn-v0",
-            "recipe": ship_policy.RECIPES["enter-turn"], "eval_mean": rate,
-            "eval_sampled": rate, "baselines": {"rows": {}},
-            "demos": {"episodes": 100, "attempts": 100, "operator_success_rate": 1.0,
-                      "replay_success_rate": 0.8},
-            "config": {"bc": {"epochs": 60}}, "timesteps": 0, "wall_time": 60.0,
-            "machine": "test", "flat_config": {}, "command": "piratenav train enter-turn",
-            "eval_command": "piratenav eval enter-turn",
-            "dagger": {"command": "python benchmarks/dagger_traverse.py --agent enter-turn",
-                       "demos": "d", "policy": "p", "rounds": rounds}}
+    card = _dagger_card(ship_policy, "enter-turn",
+                        {"command": "python benchmarks/dagger_traverse.py --agent enter-turn",
+                         "demos": "d", "policy": "p", "rounds": rounds})
     text = ship_policy.card_md(card)
     assert "**DAgger**" in text and "2 rounds" in text and "45.0%, 70.0%" in text
     assert "python benchmarks/dagger_traverse.py --agent enter-turn" in text
@@ -122,15 +127,5 @@ def test_hierarchy_rounds_continue_from_the_aggregate_they_add_to(tmp_path: Path
                                     Path("runs/h/round-1/bc/model.zip"))
     assert [r["round"] for r in info["rounds"]] == [1, 2, 3]
     assert info["rounds"][-1]["in_hierarchy"] and "in_hierarchy" not in info["rounds"][0]
-    rate = {"success_rate": 0.9, "wrong_target_rate": 0.0, "episodes": 2, "seed": 0,
-            "episode_seeds": "2k+1"}
-    card = {"agent": "back-turn", "env_id": "piratenav/BackTurn-v0",
-            "recipe": ship_policy.RECIPES["back-turn"], "eval_mean": rate,
-            "eval_sampled": rate, "baselines": {"rows": {}},
-            "demos": {"episodes": 100, "attempts": 100, "operator_success_rate": 1.0,
-                      "replay_success_rate": 1.0},
-            "config": {"bc": {"epochs": 60}}, "timesteps": 0, "wall_time": 60.0,
-            "machine": "test", "flat_config": {}, "command": "piratenav train back-turn",
-            "eval_command": "piratenav eval back-turn", "dagger": info}
-    text = ship_policy.card_md(card)
+    text = ship_policy.card_md(_dagger_card(ship_policy, "back-turn", info))
     assert "**inside the hierarchy**" in text and "40000–40019" in text and "12/20" in text

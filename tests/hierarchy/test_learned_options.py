@@ -246,34 +246,49 @@ def test_a_shipped_policy_whose_card_says_not_in_hierarchy_stays_scripted(
     assert isinstance(given["turn"], LearnedTurn)  # a path given: used
 
 
-def test_the_back_half_labeller_records_the_learned_half_with_the_experts_labels(
-        policies: dict[str, Path | None], tmp_path: Path) -> None:
-    """DAgger in the hierarchy (piratenav.rl.hierarchy_dagger): an observer sees every step of
-    the learned back half; each observation gets the per-step back-turn expert's label on the
-    hierarchy's route, beside the action the learner executed and the task's reward."""
-    from piratenav.envs.expert import BackTurnExpert
+def _untrained(agent: str, root: Path, env: dict) -> Path:
+    """An untrained policy of ``agent`` with domain randomisation and the ``env.*`` given: the
+    action space a per-step expert labels."""
     from piratenav.rl.config import make_config
-    from piratenav.rl.hierarchy_dagger import BackHalfLabeller
     from piratenav.rl.train import train
 
-    # the expert's action space: every joint a servo (the shipped back-turn's recipe)
-    back = train(make_config("back-turn", {"env.randomize": True, "env.forced_clamp": False,
-                                           "env.action_space": "12-signed",
-                                           "train.timesteps": 0, "train.n_envs": 1,
-                                           "ppo.n_steps": 64, "ppo.batch_size": 32}),
-                 tmp_path / "back-turn", progress=False).run_dir
-    registry = build_registry(policies={**policies, "back-turn": back})
-    registry["turn"].stall_time = 2.0  # type: ignore[attr-defined]
+    return train(make_config(agent, {"env.randomize": True, **env, "train.timesteps": 0,
+                                     "train.n_envs": 1, "ppo.n_steps": 64,
+                                     "ppo.batch_size": 32}),
+                 root / agent, progress=False).run_dir
 
+
+def _rolled_before_the_tee(observer: object) -> tuple[OptionContext, Situation]:
+    """A horizontal tee's run, the robot driven to before the tee and rolled for it by the
+    scripted moves, ``observer`` watching the learned options; the turn's situation."""
     ctx, route = _ctx("tee-horizontal")
-    labeller = BackHalfLabeller()
-    ctx.observer = labeller
+    ctx.observer = observer  # type: ignore[assignment]
     bend, ctl = route.bends[0], ctx.ctl
     situation = Situation("turn", route.line.length - ctl.cfg.end_margin, 0.0, bend,
                           subgoal_of(ctl.world.network, bend))
     ctl.begin()
     ctl.drive_to(bend.s_entry - ctl.cfg.roll_clearance)
     ctl.roll_for(bend)
+    return ctx, situation
+
+
+def test_the_back_half_labeller_records_the_learned_half_with_the_experts_labels(
+        policies: dict[str, Path | None], tmp_path: Path) -> None:
+    """DAgger in the hierarchy (piratenav.rl.hierarchy_dagger): an observer sees every step of
+    the learned back half; each observation gets the per-step back-turn expert's label on the
+    hierarchy's route, beside the action the learner executed and the task's reward."""
+    from piratenav.envs.expert import BackTurnExpert
+    from piratenav.rl.hierarchy_dagger import BackHalfLabeller
+
+    # the expert's action space: every joint a servo (the shipped back-turn's recipe)
+    back = _untrained("back-turn", tmp_path, {"env.forced_clamp": False,
+                                              "env.action_space": "12-signed"})
+    registry = build_registry(policies={**policies, "back-turn": back})
+    registry["turn"].stall_time = 2.0  # type: ignore[attr-defined]
+
+    labeller = BackHalfLabeller()
+    ctx, situation = _rolled_before_the_tee(labeller)
+    bend, ctl = situation.bend, ctx.ctl
     assert ScriptedTurn().enter(ctx, situation).ok  # scripted: nothing recorded
     assert labeller.episodes == []
     turn = registry["turn"]
@@ -293,29 +308,18 @@ def test_the_back_half_labeller_records_the_learned_half_with_the_experts_labels
 def test_the_enter_half_labeller_labels_with_the_enter_turn_expert_on_the_route(
         policies: dict[str, Path | None], tmp_path: Path) -> None:
     from piratenav.envs.expert import EnterTurnExpert
-    from piratenav.rl.config import make_config
     from piratenav.rl.hierarchy_dagger import HalfLabeller
-    from piratenav.rl.train import train
 
-    enter = train(make_config("enter-turn", {"env.randomize": True, "env.forced_clamp": False,
-                                             "env.action_space": "12-signed",
-                                             "env.start_roll": "aligned",
-                                             "env.tee_orientation": "random",
-                                             "train.timesteps": 0, "train.n_envs": 1,
-                                             "ppo.n_steps": 64, "ppo.batch_size": 32}),
-                  tmp_path / "enter-turn", progress=False).run_dir
+    enter = _untrained("enter-turn", tmp_path, {"env.forced_clamp": False,
+                                                "env.action_space": "12-signed",
+                                                "env.start_roll": "aligned",
+                                                "env.tee_orientation": "random"})
     registry = build_registry(policies={**policies, "enter-turn": enter})
     turn = registry["turn"]
     turn.stall_time = 1.0  # type: ignore[attr-defined]
-    ctx, route = _ctx("tee-horizontal")
     labeller = HalfLabeller("enter-turn")
-    ctx.observer = labeller
-    bend, ctl = route.bends[0], ctx.ctl
-    situation = Situation("turn", route.line.length - ctl.cfg.end_margin, 0.0, bend,
-                          subgoal_of(ctl.world.network, bend))
-    ctl.begin()
-    ctl.drive_to(bend.s_entry - ctl.cfg.roll_clearance)
-    ctl.roll_for(bend)
+    ctx, situation = _rolled_before_the_tee(labeller)
+    bend = situation.bend
     outcome = turn.enter(ctx, situation)  # type: ignore[attr-defined]
     (rec,) = labeller.episodes
     assert len(rec.actions) == len(rec.executed) > 0 and rec.ended_by == outcome.reason

@@ -223,10 +223,8 @@ class BackTurnEnv(PirateEnv[BackTurnConfig]):
     def _enter(self) -> bool:
         """Drive the robot into the bend with the per-step enter-turn expert until EnterTurn's
         success (module doc); whether it got there."""
-        from types import SimpleNamespace
-
         from piratenav.envs.enter_turn import EnterTurnConfig, EnterTurnTask
-        from piratenav.envs.expert import EnterTurnExpert
+        from piratenav.envs.expert import EnterTurnExpert, task_view
 
         c, world, sensors = self.config, self.world, self.sensors
         config = EnterTurnConfig(action_space="12-signed", forced_clamp=False,
@@ -235,9 +233,7 @@ class BackTurnEnv(PirateEnv[BackTurnConfig]):
         task = EnterTurnTask(config)
         goal = self.episode.goal
         task.attach(world, sensors, task.goal_for(world.network, goal.bend, port=goal.port))
-        view = SimpleNamespace(world=world, sensors=sensors, config=config, task=task,
-                               episode=SimpleNamespace(goal=task.goal))
-        expert = EnterTurnExpert(view)
+        expert = EnterTurnExpert(task_view(task, task.goal))
         expert.reset()
         for _ in range(config.max_steps):
             task.apply(expert.action())

@@ -47,6 +47,8 @@ Rotate-v0's (:class:`~piratenav.envs.rotate_expert.RotateExpert`) included.
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
+from typing import Any
 
 import numpy as np
 
@@ -59,7 +61,15 @@ from piratenav.errors import InputError
 from piratenav.pipes.route import plan_scripted_route, route_line
 from piratenav.robot import names as N
 
-__all__ = ["BackTurnExpert", "EnterTurnExpert", "expert_for"]
+__all__ = ["BackTurnExpert", "EnterTurnExpert", "expert_for", "task_view"]
+
+
+def task_view(task: Any, goal: Any, route: Any = None) -> SimpleNamespace:
+    """What a turn expert reads of an env (``world``, ``sensors``, ``config``, ``task``,
+    ``episode.goal``, and optionally the ``route`` it is on) for an attached ``task`` that is
+    not its env's own: the enter half inside BackTurn-v0's reset, a half in the hierarchy."""
+    return SimpleNamespace(world=task.world, sensors=task.sensors, config=task.config,
+                           task=task, episode=SimpleNamespace(goal=goal), route=route)
 
 
 class EnterTurnExpert:

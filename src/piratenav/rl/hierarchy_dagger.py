@@ -22,7 +22,6 @@ from __future__ import annotations
 import json
 import time
 from pathlib import Path
-from types import SimpleNamespace
 from typing import Any, Callable
 
 import numpy as np
@@ -62,16 +61,12 @@ class HalfLabeller(OptionObserver):
         self._expert: Any = None
 
     def begin(self, ctx: OptionContext, sub: SubPolicy, goal: Any) -> None:
-        from piratenav.envs.expert import BackTurnExpert, EnterTurnExpert
+        from piratenav.envs.expert import BackTurnExpert, EnterTurnExpert, task_view
 
         if sub.agent != self.agent:
             return
-        task = sub.task
-        view = SimpleNamespace(world=ctx.world, sensors=task.sensors, config=task.config,
-                               task=task, episode=SimpleNamespace(goal=goal),
-                               route=ctx.ctl.route)
         expert = BackTurnExpert if self.agent == "back-turn" else EnterTurnExpert
-        self._expert = expert(view)
+        self._expert = expert(task_view(sub.task, goal, ctx.ctl.route))
         self._expert.reset()
         self._rec = Recording()
 
